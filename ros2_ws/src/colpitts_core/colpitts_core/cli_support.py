@@ -1,0 +1,64 @@
+"""Command-line plumbing shared by every ``python -m`` entry point of the project.
+
+Bad input gets one line on stderr and exit status 2, never a usage dump or a
+traceback: ``ArgumentParser`` is argparse's with that error behaviour, and
+``run`` turns the project's validation errors into the same kind of line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+USAGE_ERROR = 2
+
+
+class UsageError(Exception):
+    """A bad option or value; the message is printed as one line and the exit status is 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse, but an error is one line ``prog: error: message`` and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (NaN and infinities are rejected)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None, *, prog: str,
+        expected: tuple[type[BaseException], ...] = (ValueError,)) -> int:
+    """Call ``main(argv)``; a ``UsageError`` or an ``expected`` error becomes one line and exit 2."""
+    try:
+        return main(argv)
+    except UsageError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return USAGE_ERROR
+    except expected as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

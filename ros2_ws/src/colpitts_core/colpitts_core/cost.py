@@ -1,0 +1,33 @@
+"""The cost of section 5: total sum of squares, eq. (14).
+
+TSS = sum_i integral |e_i(t)|^2 dt over the controlled part of the run, by the
+trapezoid rule over the step points from the first active step k0 to t_f:
+
+    TSS = sum_{k=k0}^{N-1} h/2 * (|e_k|^2 + |e_{k+1}|^2)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def squared_error_norms(master: np.ndarray, slave: np.ndarray) -> np.ndarray:
+    """|e_k|^2 for e = master - slave; shapes (N+1, 3) -> (N+1,)."""
+    error = np.asarray(master, dtype=float) - np.asarray(slave, dtype=float)
+    return np.einsum("ki,ki->k", error, error)
+
+
+def tss(master: np.ndarray, slave: np.ndarray, *, dt: float, start_step: int = 0) -> float:
+    """TSS of eq. (14) from step ``start_step`` to the last step.
+
+    Parameters
+    ----------
+    master, slave : ndarray, shape (N+1, 3)
+        States at the step points t_k = k * dt.
+    dt : float
+        Step size h.
+    start_step : int
+        First controlled step k0; the integral runs over [t_k0, t_N].
+    """
+    q = squared_error_norms(master, slave)[start_step:]
+    return float(0.5 * dt * np.sum(q[:-1] + q[1:]))

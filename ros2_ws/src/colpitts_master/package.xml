@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>colpitts_master</name>
+  <version>0.1.0</version>
+  <description>Master Colpitts oscillator node: advances eq. (3) one step per tick, publishes its state and /clock.</description>
+  <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>colpitts_msgs</exec_depend>
+  <exec_depend>colpitts_core</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

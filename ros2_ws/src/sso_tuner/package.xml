@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>sso_tuner</name>
+  <version>0.1.0</version>
+  <description>Shark smell optimisation (and a PSO baseline) of the backstepping gains; command line and tuner node.</description>
+  <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>colpitts_msgs</exec_depend>
+  <exec_depend>colpitts_core</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
