@@ -1,0 +1,1 @@
+"""Backstepping synchronisation controller node: U from master and slave states, enable service, live gains."""

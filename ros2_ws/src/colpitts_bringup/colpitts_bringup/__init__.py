@@ -1,0 +1,1 @@
+"""Launcher, supervisor, parameter command and recorder for the Colpitts synchronisation graph."""

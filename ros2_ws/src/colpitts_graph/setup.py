@@ -1,0 +1,18 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "colpitts_graph"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="ROS-side shared pieces of the graph: topic and service names, QoS profiles, parameter-service client API.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)

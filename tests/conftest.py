@@ -1,0 +1,16 @@
+"""Test-session isolation: every pytest run gets its own ROS_DOMAIN_ID.
+
+Nodes started by the tests inherit it, so two test runs on one machine never
+hear each other; discovery stays on localhost (env.sh sets the range).
+"""
+
+from __future__ import annotations
+
+import os
+
+# Domain IDs 1..100 are safe for Fast DDS port arithmetic; 0 and 42 are left to users.
+_domain = 1 + os.getpid() % 100
+if _domain == 42:
+    _domain = 43
+os.environ["ROS_DOMAIN_ID"] = str(_domain)
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
