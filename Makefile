@@ -19,7 +19,7 @@ $(VENV_STAMP): $(ROOT)/requirements/base.txt $(ROOT)/requirements/ros-jazzy.txt 
 	touch $@
 
 $(BUILD_STAMP): $(VENV_STAMP) $(PACKAGE_FILES)
-	cd $(WS) && flock $(WS)/.build.lock $(RUN) colcon --log-base $(WS)/log build --symlink-install \
+	cd $(WS) && flock $(WS)/.build.lock env COLPITTS_SKIP_SETUP=1 $(ROOT)/env.sh colcon --log-base $(WS)/log build --symlink-install \
 	  --base-paths $(WS)/src --build-base $(WS)/build --install-base $(WS)/install
 	touch $@
 
