@@ -1,0 +1,67 @@
+"""Names and QoS of the synchronisation graph, shared by the nodes, the launcher, the recorder and tools.
+
+The lockstep ring (master -> controller -> slave -> controller ...) must not
+lose a message: a lost state or control input would stall the ring. So the
+ring topics are reliable and volatile with a keep-last depth far above the
+pipelining window (the master runs at most ``DEFAULT_WINDOW`` steps ahead of
+the slave, so at most that many samples of a topic are ever unacknowledged by
+a node of the ring). The depth also gives a recorder about one second of slack
+at 1 kHz before keep-last would overwrite an unacknowledged sample.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
+
+# Node names (absolute, no namespace).
+MASTER_NODE = "colpitts_master"
+SLAVE_NODE = "colpitts_slave"
+CONTROLLER_NODE = "backstepping_controller"
+SUPERVISOR_NODE = "colpitts_supervisor"
+RECORDER_NODE = "colpitts_recorder"
+
+# Topics.
+MASTER_STATE_TOPIC = "/master/state"
+SLAVE_STATE_TOPIC = "/slave/state"
+CONTROL_TOPIC = "/controller/u"
+CLOCK_TOPIC = "/clock"
+PARAMETER_EVENTS_TOPIC = "/parameter_events"
+
+# Services.
+ENABLE_SERVICE = f"/{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
+MASTER_START_SERVICE = f"/{MASTER_NODE}/start"  # std_srvs/srv/Trigger
+SLAVE_START_SERVICE = f"/{SLAVE_NODE}/start"  # std_srvs/srv/Trigger
+
+# Message types as ROS type strings (the recorder writes them into the bag).
+OSCILLATOR_STATE_TYPE = "colpitts_msgs/msg/OscillatorState"
+CONTROL_INPUT_TYPE = "colpitts_msgs/msg/ControlInput"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+
+# The master may publish step k only once the slave has published step k - DEFAULT_WINDOW + 1.
+DEFAULT_WINDOW = 32
+RING_DEPTH = 1000
+
+RING_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=RING_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""QoS of /master/state, /slave/state and /controller/u (publishers and subscribers)."""
+
+# Reliable publisher: matches rclpy's best-effort depth-1 TimeSource subscriptions and a reliable recorder.
+CLOCK_QOS = RING_QOS
+"""QoS of the /clock publisher and of a recorder's /clock subscription."""
+
+PARAMETER_EVENTS_QOS = qos_profile_parameter_events
+"""rclpy's own /parameter_events profile (reliable, keep-last 1000, volatile)."""
+
+RECORDED_TOPICS: dict[str, tuple[str, QoSProfile]] = {
+    MASTER_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
+    SLAVE_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
+    CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
+    CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
+    PARAMETER_EVENTS_TOPIC: (PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_QOS),
+}
+"""What a recorder subscribes to: topic -> (ROS type string, QoS of its subscription)."""
