@@ -35,7 +35,8 @@ def solve_ivp_tss(k1: float, k3: float, scenario: Scenario, *, rtol: float = 1e-
     for k in range(n):
         y = states[k]
         u = control_input(*y, k1, k3, a, b, d, e) if k >= scenario.enable_step else 0.0
-        sol = solve_ivp(_coupled, (k * h, (k + 1) * h), y, method="RK45", rtol=rtol, atol=atol,
-                        args=(scenario.params, float(u)))
+        sol = solve_ivp(
+            _coupled, (k * h, (k + 1) * h), y, method="RK45", rtol=rtol, atol=atol, args=(scenario.params, float(u))
+        )
         states[k + 1] = sol.y[:, -1]
     return tss(states[:, :3], states[:, 3:], dt=h, start_step=scenario.enable_step)

@@ -17,8 +17,10 @@ import numba
 
 def main() -> None:
     here = Path(__file__).resolve().parent
-    print(f"# bench on {platform.node()}: {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, numba threads {numba.get_num_threads()}")
+    print(
+        f"# bench on {platform.node()}: {platform.processor() or platform.machine()}, "
+        f"python {platform.python_version()}, numba threads {numba.get_num_threads()}"
+    )
     selected = sys.argv[1:]
     for path in sorted(here.glob("bench_*.py")):
         if selected and path.stem.removeprefix("bench_") not in selected:

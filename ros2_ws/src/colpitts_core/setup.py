@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="ROS-free numerical core: Colpitts model, backstepping law, sampled-data simulator, TSS cost, batch evaluator, optimisers.",
+    description="ROS-free numerical core of the Colpitts synchronisation (model, law, simulator, cost, optimisers).",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -48,7 +48,7 @@ def _tss_kernel(k1, k3, master, slave_x0, enable_step, h, a, b, c, d, e, n_block
         zs = np.full(m, slave_x0[2])
         q_prev = np.zeros(m)
         total = np.zeros(m)
-        for k in range(enable_step):
+        for _ in range(enable_step):
             for j in range(m):
                 xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, a, b, c, d, e)
         for k in range(enable_step, n_steps):

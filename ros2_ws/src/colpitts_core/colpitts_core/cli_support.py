@@ -48,8 +48,13 @@ def positive_int(text: str) -> int:
     return value
 
 
-def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None, *, prog: str,
-        expected: tuple[type[BaseException], ...] = (ValueError,)) -> int:
+def run(
+    main: Callable[[Sequence[str] | None], int],
+    argv: Sequence[str] | None,
+    *,
+    prog: str,
+    expected: tuple[type[BaseException], ...] = (ValueError,),
+) -> int:
     """Call ``main(argv)``; a ``UsageError`` or an ``expected`` error becomes one line and exit 2."""
     try:
         return main(argv)

@@ -20,8 +20,9 @@ def add_scenario_options(parser: ArgumentParser) -> None:
     """The sampled-data scenario options shared by the commands."""
     parser.add_argument("--dt", type=finite_float, default=1e-3, help="step size h in s (default 0.001)")
     parser.add_argument("--t-final", type=finite_float, default=70.0, help="horizon t_f in s (default 70)")
-    parser.add_argument("--enable-at", type=finite_float, default=0.0,
-                        help="controller on from this time in s (default 0: tuning)")
+    parser.add_argument(
+        "--enable-at", type=finite_float, default=0.0, help="controller on from this time in s (default 0: tuning)"
+    )
 
 
 def scenario_from(args) -> Scenario:
@@ -32,8 +33,15 @@ def evaluate(args) -> int:
     scenario = scenario_from(args)
     gains = Gains(k1=args.k1, k3=args.k3, b=scenario.params.b)
     value = float(evaluate_tss(np.array([[gains.k1, gains.k3]]), scenario)[0])
-    result = {"tss": value, "k1": gains.k1, "k2": gains.k2, "k3": gains.k3, "dt": scenario.dt,
-              "t_final": scenario.t_final, "enable_at": scenario.enable_at}
+    result = {
+        "tss": value,
+        "k1": gains.k1,
+        "k2": gains.k2,
+        "k3": gains.k3,
+        "dt": scenario.dt,
+        "t_final": scenario.t_final,
+        "enable_at": scenario.enable_at,
+    }
     if scenario.enable_step == 0:
         # Controlled from t = 0: the error starts at the initial-condition difference and is linear.
         e0 = np.subtract(scenario.master_x0, scenario.slave_x0)
@@ -41,8 +49,10 @@ def evaluate(args) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"TSS = {value:.10g}  (k1 = {gains.k1:g}, k3 = {gains.k3:g}, dt = {scenario.dt:g} s, "
-              f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)")
+        print(
+            f"TSS = {value:.10g}  (k1 = {gains.k1:g}, k3 = {gains.k3:g}, dt = {scenario.dt:g} s, "
+            f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)"
+        )
         if "tss_closed_form" in result:
             print(f"continuous-time closed form: {result['tss_closed_form']:.10g}")
     return 0

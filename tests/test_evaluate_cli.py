@@ -1,0 +1,66 @@
+"""``python -m sso_tuner evaluate``: TSS of one pair of gains; bad input exits 2 with one line."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from colpitts_core.batch import evaluate_tss
+from colpitts_core.scenario import Scenario
+
+
+def evaluate(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "sso_tuner", "evaluate", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_json_output_has_the_tss_of_the_batch_evaluator_and_the_closed_form():
+    done = evaluate("--k1", "0.1", "--k3", "2.5", "--t-final", "10", "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    expected = evaluate_tss(np.array([[0.1, 2.5]]), Scenario(t_final=10.0))[0]
+    assert result["tss"] == expected
+    assert (result["k1"], result["k3"], result["dt"], result["t_final"], result["enable_at"]) == (
+        0.1,
+        2.5,
+        1e-3,
+        10.0,
+        0.0,
+    )
+    assert result["tss_closed_form"] == pytest.approx(result["tss"], rel=3e-3)
+
+
+def test_closed_form_is_left_out_when_the_controller_starts_late():
+    done = evaluate("--k1", "0", "--k3", "2.5", "--t-final", "12", "--enable-at", "10", "--dt", "0.002", "--json")
+    result = json.loads(done.stdout)
+    assert "tss_closed_form" not in result
+    assert result["tss"] == evaluate_tss(np.array([[0.0, 2.5]]), Scenario(dt=0.002, t_final=12.0, enable_at=10.0))[0]
+
+
+def test_text_output_names_the_gains():
+    done = evaluate("--k1", "0", "--k3", "2.5", "--t-final", "5")
+    assert done.returncode == 0 and done.stdout.startswith("TSS = ") and "k3 = 2.5" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--k1", "0.8", "--k3", "1"], "k1"),
+        (["--k1", "0.1", "--k3", "-1"], "k3"),
+        (["--k1", "nan", "--k3", "1"], "--k1"),
+        (["--k1", "x", "--k3", "1"], "--k1"),
+        (["--k1", "0.1", "--k3", "1", "--dt", "0"], "dt"),
+        (["--k1", "0.1", "--k3", "1", "--dt", "0.003", "--t-final", "1"], "whole number of steps"),
+        (["--k1", "0.1", "--k3", "1", "--enable-at", "99"], "enable_at"),
+        (["--k3", "1"], "--k1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, word):
+    done = evaluate(*args)
+    assert done.returncode == 2
+    assert done.stdout == ""
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and "Traceback" not in done.stderr
