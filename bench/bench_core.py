@@ -35,11 +35,11 @@ def _median_time(call, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _row(name: str, candidates: int, steps: int, seconds: float, note: str = "") -> tuple[str, float]:
+def _row(name: str, candidates: int, steps: int, seconds: float, note: str = "") -> float:
     rate = candidates * steps / seconds
     per_1000 = 1000 * FULL_STEPS / rate
     print(f"| {name:<44} | {rate:>14.4g} | {per_1000:>14.4g} | {note}")
-    return name, rate
+    return rate
 
 
 def main() -> None:
@@ -53,7 +53,7 @@ def main() -> None:
     for size in (50, 400):
         population = np.column_stack([rng.uniform(0, 0.79, size), rng.uniform(0, 10, size)])
         seconds = _median_time(lambda population=population: evaluator(population), 5)
-        name, rates[size] = _row(f"batch evaluator, S = {size}, 70 s", size, FULL_STEPS, seconds, "median of 5")
+        rates[size] = _row(f"batch evaluator, S = {size}, 70 s", size, FULL_STEPS, seconds, "median of 5")
 
     short = Scenario(t_final=2.0)
     gains = Gains(k1=0.0, k3=2.5)
@@ -71,8 +71,13 @@ def main() -> None:
             break
     rtol, ivp_error = chosen or (1e-9, float("nan"))
     seconds = _median_time(lambda: solve_ivp_tss(0.0, 2.5, short, rtol=rtol, atol=rtol * 1e-2), 3)
-    _, ivp_rate = _row(f"solve_ivp per candidate (RK45, rtol {rtol:g}), 2 s", 1, short.n_steps, seconds,
-                       f"TSS error {ivp_error:.1e} vs batch {batch_error:.1e}")
+    ivp_rate = _row(
+        f"solve_ivp per candidate (RK45, rtol {rtol:g}), 2 s",
+        1,
+        short.n_steps,
+        seconds,
+        f"TSS error {ivp_error:.1e} vs batch {batch_error:.1e}",
+    )
     print(f"\nbatch (S = 400) / solve_ivp throughput ratio: {rates[400] / ivp_rate:.3g}x")
 
 
