@@ -1,0 +1,157 @@
+"""The backstepping controller node /backstepping_controller.
+
+It pairs M_k and S_k by step index (the master runs ahead, so master states
+wait in a buffer), computes U_k with the core's control law and the current
+gains (0 while disabled) and publishes it on /controller/u. Enabling (service
+``~/enable``, std_srvs/SetBool) and gain changes (parameters k1, k2, k3,
+validated together by the core's ``check_gains``) take effect from the next
+step the controller computes; both run on the executor thread between steps,
+so "next step" is exact.
+"""
+
+from __future__ import annotations
+
+import rclpy
+from colpitts_graph.node_support import check_finite, spin
+from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import SetBool
+
+from colpitts_core.control import control_input
+from colpitts_core.gains import InvalidGainsError, check_gains
+from colpitts_core.model import PAPER_PARAMS
+from colpitts_msgs.msg import ControlInput, OscillatorState
+
+# The paper's best SSO gains (Table 1).
+PAPER_GAINS = {"k1": 1.4077e-07, "k2": 0.0, "k3": 2.4982}
+# An upper end for k3's advertised range: FloatingPointRange needs one; the law itself only needs k3 >= 0.
+K3_MAX = 1e6
+
+_DESCRIPTIONS = {
+    "k1": f"Backstepping gain k1 (section 3), 0 <= k1 < b = {PAPER_PARAMS.b}; applied from the next step.",
+    "k2": "Backstepping gain k2; the law requires k2 = 0 (section 3, step 3).",
+    "k3": "Backstepping gain k3 >= 0 on w3 = e1 (section 3); applied from the next step.",
+}
+_RANGES = {"k1": (0.0, PAPER_PARAMS.b), "k2": (0.0, 0.0), "k3": (0.0, K3_MAX)}
+
+
+def enable_response(*, enable: bool, enabled: bool, next_step: int, dt: float) -> tuple[bool, str]:
+    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed."""
+    verb = "enabled" if enable else "disabled"
+    if enable == enabled:
+        return False, f"already {verb}; nothing changed (next step {next_step})"
+    return True, f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
+
+
+class ControllerNode(Node):
+    """U_k = control_input(M_k, S_k; k1, k3) when enabled, else 0, published on /controller/u."""
+
+    def __init__(self) -> None:
+        super().__init__(CONTROLLER_NODE)
+        self.declare_parameter(
+            "rate_hz",
+            1000.0,
+            ParameterDescriptor(
+                description="Steps per second of sim time (for t_k = k / rate_hz in the messages).",
+                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
+                read_only=True,
+            ),
+        )
+        for name, default in PAPER_GAINS.items():
+            low, high = _RANGES[name]
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(
+                    description=_DESCRIPTIONS[name],
+                    floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+                ),
+            )
+        self._b = PAPER_PARAMS.b
+        self._a, _, _, self._d, self._e = PAPER_PARAMS.as_tuple()
+        self._dt = 1.0 / self.get_parameter("rate_hz").value
+        try:
+            self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
+        except InvalidGainsError as error:
+            raise ValueError(f"invalid initial gains: {error}") from None
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.add_post_set_parameters_callback(self.on_parameters_set)
+
+        self._enabled = False
+        self._next_step = 0  # the next step U is computed for
+        self._masters: dict[int, tuple[float, float, float]] = {}
+        self._slave: OscillatorState | None = None
+        self._pub = self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
+        self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS)
+        self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
+        self.create_service(SetBool, "~/enable", self.on_enable)
+        self._msg = ControlInput()
+        self._msg.header.frame_id = "controller"
+
+    def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Accept a set of gains only if, together with the unchanged ones, they are admissible."""
+        gains = dict(zip(("k1", "k2", "k3"), self._gains))
+        for parameter in parameters:
+            if parameter.name in gains:
+                gains[parameter.name] = parameter.value
+        try:
+            check_gains(gains["k1"], gains["k2"], gains["k3"], b=self._b)
+        except InvalidGainsError as error:
+            self.get_logger().warning(f"rejected gains: {error}; keeping k1, k2, k3 = {self._gains}")
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def on_parameters_set(self, parameters: list[Parameter]) -> None:
+        """The gains were accepted: use them from the next step on."""
+        if any(p.name in ("k1", "k2", "k3") for p in parameters):
+            self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
+            self.get_logger().info(f"gains k1, k2, k3 = {self._gains} from step {self._next_step}")
+
+    def on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        """Enable (data = true) or disable the controller from the next step it computes."""
+        response.success, response.message = enable_response(
+            enable=request.data, enabled=self._enabled, next_step=self._next_step, dt=self._dt
+        )
+        if response.success:
+            self._enabled = request.data
+        self.get_logger().info(response.message)
+        return response
+
+    def on_master_state(self, msg: OscillatorState) -> None:
+        if msg.step >= self._next_step:
+            self._masters[msg.step] = (msg.x, msg.y, msg.z)
+            self._compute()
+
+    def on_slave_state(self, msg: OscillatorState) -> None:
+        if msg.step == self._next_step:
+            self._slave = msg
+            self._compute()
+
+    def _compute(self) -> None:
+        """Publish U_k once both M_k and S_k (k = the next step) are here."""
+        slave, k = self._slave, self._next_step
+        if slave is None or slave.step != k or k not in self._masters:
+            return
+        xm, ym, zm = self._masters.pop(k)
+        xs, ys, zs = slave.x, slave.y, slave.z
+        check_finite("master/slave state", k, (xm, ym, zm, xs, ys, zs))
+        k1, k2, k3 = self._gains
+        u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if self._enabled else 0.0
+        check_finite("control input", k, (u,))
+        msg = self._msg
+        msg.header.stamp = slave.header.stamp
+        msg.step, msg.t, msg.u, msg.enabled = k, slave.t, u, self._enabled
+        msg.k1, msg.k2, msg.k3 = k1, k2, k3
+        self._next_step = k + 1
+        self._pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    return spin(ControllerNode())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

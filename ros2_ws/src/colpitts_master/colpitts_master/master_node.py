@@ -1,0 +1,210 @@
+"""The master oscillator node /colpitts_master: the pacer of the lockstep ring.
+
+It advances the free oscillator (u = 0) one RK4 step of h = 1 / rate_hz per
+step, publishes M_k on /master/state and t_k on /clock. It depends on nobody,
+so it runs ahead of the slave by at most ``window`` steps (pipelining), gated
+by the slave states it receives. With rtf > 0, step k is published at its
+deadline t0 + k h / rtf; step k is finished when S_{k+1} arrives, an overrun
+if that is after t0 + (k + 1) h / rtf. The latency of step k is the time from
+publishing M_k to receiving S_{k+1}, both read on this process's monotonic clock.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import rclpy
+from colpitts_graph.node_support import check_finite, spin, state_message
+from colpitts_graph.topics import (
+    CLOCK_QOS,
+    CLOCK_TOPIC,
+    DEFAULT_WINDOW,
+    MASTER_NODE,
+    MASTER_STATE_TOPIC,
+    RING_DEPTH,
+    RING_QOS,
+    SLAVE_STATE_TOPIC,
+)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from colpitts_core.model import MASTER_X0, PAPER_PARAMS
+from colpitts_core.stepper import rk4_step
+from colpitts_msgs.msg import OscillatorState
+
+_MAX_STEPS = 2**40
+
+
+def run_statistics(*, steps_done: int, latencies_s: list[float], overruns: int, wall_s: float, rtf: float) -> dict:
+    """Summary of a run as the stats service reports it; ``latencies_s`` one per finished step, in seconds."""
+    lat_ms = 1e3 * np.asarray(latencies_s)
+    return {
+        "steps": steps_done,
+        "wall_time_s": wall_s,
+        "achieved_rate_hz": steps_done / wall_s if wall_s > 0 else None,
+        "rtf": rtf,
+        "overruns": overruns if rtf > 0 else None,
+        "latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
+        "latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
+        "latency_ms_max": float(lat_ms.max()) if lat_ms.size else None,
+    }
+
+
+class MasterNode(Node):
+    """Publishes M_0, M_1, ... on /master/state and /clock, paced and gated by the slave's progress."""
+
+    def __init__(self) -> None:
+        super().__init__(MASTER_NODE)
+        self.declare_parameter(
+            "rate_hz",
+            1000.0,
+            ParameterDescriptor(
+                description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
+                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "rtf",
+            1.0,
+            ParameterDescriptor(
+                description="Real-time factor: 1 = real time, 2 = twice as fast, 0 = as fast as possible.",
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e3)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "steps",
+            0,
+            ParameterDescriptor(
+                description="Last step N to publish (states M_0..M_N); 0 = run until stopped.",
+                integer_range=[IntegerRange(from_value=0, to_value=_MAX_STEPS)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "window",
+            DEFAULT_WINDOW,
+            ParameterDescriptor(
+                description="How many steps the master may run ahead of the slave (pipelining).",
+                integer_range=[IntegerRange(from_value=1, to_value=RING_DEPTH // 2)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "initial_state",
+            list(MASTER_X0),
+            ParameterDescriptor(description="Master state (x, y, z) at t = 0.", read_only=True),
+        )
+        self._h = 1.0 / self.get_parameter("rate_hz").value
+        self._rtf = self.get_parameter("rtf").value
+        self._last = self.get_parameter("steps").value or _MAX_STEPS
+        self._window = self.get_parameter("window").value
+        x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
+        if len(x0) != 3:
+            raise ValueError(f"initial_state must have 3 components, got {len(x0)}")
+        self._state = x0
+        self._params = PAPER_PARAMS.as_tuple()
+
+        self._state_pub = self.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
+        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+        self._slave_sub = self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
+        self.create_service(Trigger, "~/start", self.on_start)
+        self.create_service(Trigger, "~/stats", self.on_stats)
+        self._msg = OscillatorState()
+        self._msg.header.frame_id = "master"
+        self._clock = Clock()
+
+        self._next = 0  # next step to publish
+        self._slave_step = -1  # last slave step received
+        self._t0: float | None = None
+        self._t_done: float | None = None
+        # Publish times of the steps in flight (at most `window` of them), indexed k % RING_DEPTH.
+        self._published_at = np.zeros(RING_DEPTH)
+        self._latency: list[float] = []
+        self._overruns = 0
+        self._timer = None
+
+    def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""
+        if self._t0 is not None:
+            response.success, response.message = False, "already running"
+            return response
+        subscribers = self.count_subscribers(MASTER_STATE_TOPIC)
+        matched = self._state_pub.get_subscription_count()
+        if subscribers < 1 or matched < subscribers or self._slave_sub.get_publisher_count() < 1:
+            response.success = False
+            response.message = (
+                f"not connected: {matched}/{subscribers} subscribers of {MASTER_STATE_TOPIC} matched, "
+                f"{self._slave_sub.get_publisher_count()} publishers of {SLAVE_STATE_TOPIC}"
+            )
+            return response
+        self._t0 = time.perf_counter()
+        if self._rtf > 0.0:
+            self._timer = self.create_timer(self._h / self._rtf, self._publish_due)
+        self._publish_due()
+        response.success = True
+        response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}"
+        self.get_logger().info(response.message)
+        return response
+
+    def on_slave_state(self, msg: OscillatorState) -> None:
+        """S_k arrived: step k - 1 is finished; the window moves on."""
+        now = time.perf_counter()
+        k = msg.step
+        self._slave_step = k
+        if 1 <= k <= self._last and k - 1 < self._next:
+            self._latency.append(now - self._published_at[(k - 1) % RING_DEPTH])
+            if self._rtf > 0.0 and now > self._t0 + k * self._h / self._rtf:
+                self._overruns += 1
+            if k == self._last:
+                self._t_done = now
+        self._publish_due()
+
+    def _publish_due(self) -> None:
+        """Publish every step that is due (its deadline passed, or at once with rtf = 0) and inside the window."""
+        if self._t0 is None:
+            return
+        limit = min(self._last, self._slave_step + self._window)
+        if self._rtf > 0.0:
+            due = int((time.perf_counter() - self._t0) * self._rtf / self._h)
+            limit = min(limit, due)
+        a, b, c, d, e = self._params
+        while self._next <= limit:
+            k = self._next
+            state_message(self._msg, step=k, dt=self._h, state=self._state)
+            self._clock.clock = self._msg.header.stamp
+            self._clock_pub.publish(self._clock)
+            self._published_at[k % RING_DEPTH] = time.perf_counter()
+            self._state_pub.publish(self._msg)
+            self._next = k + 1
+            if k < self._last:
+                self._state = rk4_step(*self._state, 0.0, self._h, a, b, c, d, e)
+                check_finite("master state", k + 1, self._state)
+        if self._next > self._last and self._timer is not None:
+            self._timer.cancel()
+
+    def on_stats(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """The run's statistics as one JSON object in ``message`` (success once the last step finished)."""
+        done = max(0, min(self._slave_step, self._last))
+        end = self._t_done or time.perf_counter()
+        wall = end - self._t0 if self._t0 is not None else 0.0
+        stats = run_statistics(
+            steps_done=done, latencies_s=self._latency, overruns=self._overruns, wall_s=wall, rtf=self._rtf
+        )
+        response.success = self._t_done is not None
+        response.message = json.dumps(stats)
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    return spin(MasterNode())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,94 @@
+"""The slave oscillator node /colpitts_slave.
+
+It holds S_k and advances it only with U_k, the control input computed for
+step k (held over [t_k, t_k+1], one RK4 step of the core), then publishes
+S_{k+1}. S_0 is published by the start service once the ring is connected.
+"""
+
+from __future__ import annotations
+
+import rclpy
+from colpitts_graph.node_support import check_finite, spin, state_message
+from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
+from colpitts_core.stepper import rk4_step
+from colpitts_msgs.msg import ControlInput, OscillatorState
+
+
+class SlaveNode(Node):
+    """Publishes S_0 on start, then S_{k+1} = RK4(S_k, U_k) for each U_k received."""
+
+    def __init__(self) -> None:
+        super().__init__(SLAVE_NODE)
+        self.declare_parameter(
+            "rate_hz",
+            1000.0,
+            ParameterDescriptor(
+                description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
+                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "initial_state",
+            list(SLAVE_X0),
+            ParameterDescriptor(description="Slave state (x, y, z) at t = 0.", read_only=True),
+        )
+        self._h = 1.0 / self.get_parameter("rate_hz").value
+        x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
+        if len(x0) != 3:
+            raise ValueError(f"initial_state must have 3 components, got {len(x0)}")
+        self._state = x0
+        self._step = 0
+        self._started = False
+        self._params = PAPER_PARAMS.as_tuple()
+        self._pub = self.create_publisher(OscillatorState, SLAVE_STATE_TOPIC, RING_QOS)
+        self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS)
+        self.create_service(Trigger, "~/start", self.on_start)
+        self._msg = OscillatorState()
+        self._msg.header.frame_id = "slave"
+
+    def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
+        subscribers = self.count_subscribers(SLAVE_STATE_TOPIC)
+        matched = self._pub.get_subscription_count()
+        if self._started:
+            response.success, response.message = False, f"already started, at step {self._step}"
+        elif subscribers < 1 or matched < subscribers or self._sub.get_publisher_count() < 1:
+            response.success = False
+            response.message = (
+                f"not connected: {matched}/{subscribers} subscribers of {SLAVE_STATE_TOPIC} matched, "
+                f"{self._sub.get_publisher_count()} publishers of {CONTROL_TOPIC}"
+            )
+        else:
+            self._started = True
+            check_finite("slave state", 0, self._state)
+            self._publish()
+            response.success, response.message = True, "started: published S_0"
+        return response
+
+    def on_control(self, msg: ControlInput) -> None:
+        """U_k for the current step k: advance to S_{k+1} and publish it; others are not ours."""
+        if not self._started or msg.step != self._step:
+            self.get_logger().warning(f"ignored control input for step {msg.step}, slave is at step {self._step}")
+            return
+        self._state = rk4_step(*self._state, msg.u, self._h, *self._params)
+        self._step += 1
+        check_finite("slave state", self._step, self._state)
+        self._publish()
+
+    def _publish(self) -> None:
+        self._pub.publish(state_message(self._msg, step=self._step, dt=self._h, state=self._state))
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    return spin(SlaveNode())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
