@@ -1,0 +1,111 @@
+"""Full message definitions and type hashes from the installed interface files, as rosbag2 finds them.
+
+rosbag2's ``LocalMessageDefinitionSource`` (rosbag2_cpp, Jazzy) reads
+``share/<pkg>/msg/<Type>.msg`` through the ament index, finds the field types
+the text names, and appends each dependency once, depth first, in sorted
+order, after a delimiter line of 80 ``=`` and ``MSG: <pkg>/<Type>``. The MCAP
+schema of a topic holds that text with encoding ``ros2msg``. The RIHS01 type
+hash comes from the ``<Type>.json`` that rosidl generates beside the ``.msg``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+SCHEMA_ENCODING = "ros2msg"
+DELIMITER = "=" * 80 + "\n"
+_MAX_DEPTH = 50
+
+# The same patterns as rosbag2: "pkg/Type" or "pkg/msg/Type"; a field type at the start of a line.
+_TYPENAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$")
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_PRIMITIVES = frozenset(
+    {"bool", "byte", "char", "float32", "float64", "string"}
+    | {f"{sign}int{bits}" for sign in ("", "u") for bits in (8, 16, 32, 64)}
+)
+
+
+class DefinitionNotFoundError(LookupError):
+    """No installed ``.msg`` file for a type (or for one of its dependencies)."""
+
+
+@dataclass(frozen=True)
+class MessageDefinition:
+    """What a bag stores about a type: ``ros2msg`` full text and the RIHS01 hash (``""`` if unknown)."""
+
+    type_name: str
+    encoding: str
+    text: str
+    type_hash: str
+
+
+def _split(type_name: str) -> tuple[str, str, str]:
+    match = _TYPENAME.match(type_name)
+    if match is None:
+        raise DefinitionNotFoundError(f"not a ROS message type name: {type_name!r}")
+    package, namespace, name = match.groups()
+    return package, namespace or "msg", name
+
+
+def _interface_file(type_name: str, suffix: str) -> Path:
+    package, namespace, name = _split(type_name)
+    try:
+        share = Path(get_package_share_directory(package))
+    except (PackageNotFoundError, ValueError):
+        raise DefinitionNotFoundError(f"unknown message type {type_name!r}: package {package!r} not found") from None
+    path = share / namespace / f"{name}{suffix}"
+    if not path.is_file():
+        raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no {path}")
+    return path
+
+
+def dependencies(text: str, package: str) -> list[str]:
+    """Non-primitive field types named in a ``.msg`` text, sorted, as ``pkg/Type``."""
+    found = set()
+    for field_type in _FIELD_TYPE.findall(text):
+        if field_type in _PRIMITIVES:
+            continue
+        found.add(field_type if "/" in field_type else f"{package}/{field_type}")
+    return sorted(found)
+
+
+def full_text(type_name: str) -> str:
+    """The full ``ros2msg`` definition of ``type_name`` with its dependencies, as rosbag2 writes it."""
+    seen: set[str] = set()
+
+    def append(name: str, depth: int) -> str:
+        if depth <= 0:
+            raise DefinitionNotFoundError(f"definition of {type_name!r} nests too deep")
+        text = _interface_file(name, ".msg").read_text(encoding="utf-8")
+        result = text
+        for dep in dependencies(text, _split(name)[0]):
+            if dep not in seen:
+                seen.add(dep)
+                result += "\n" + DELIMITER + f"MSG: {dep}\n" + append(dep, depth - 1)
+        return result
+
+    return append(type_name, _MAX_DEPTH)
+
+
+def type_hash(type_name: str) -> str:
+    """The RIHS01 hash of ``type_name`` from its rosidl ``.json`` type description, or ``""``."""
+    package, namespace, name = _split(type_name)
+    try:
+        description = json.loads(_interface_file(type_name, ".json").read_text(encoding="utf-8"))
+    except (DefinitionNotFoundError, ValueError):
+        return ""
+    wanted = f"{package}/{namespace}/{name}"
+    for entry in description.get("type_hashes", []):
+        if entry.get("type_name") == wanted:
+            return str(entry.get("hash_string", ""))
+    return ""
+
+
+def message_definition(type_name: str) -> MessageDefinition:
+    """Full text and hash of ``type_name``; ``DefinitionNotFoundError`` if it is not installed."""
+    return MessageDefinition(type_name, SCHEMA_ENCODING, full_text(type_name), type_hash(type_name))
