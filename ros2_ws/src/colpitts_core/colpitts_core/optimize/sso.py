@@ -1,0 +1,177 @@
+r"""Shark smell optimisation (SSO) of Abedinia, Amjady and Ghasemi, as the paper states it (section 4, eqs. 9-13).
+
+Each of NP sharks at X_i^m (m = 1..M stages) moves as follows.
+
+Forward movement, eq. (9), velocity from the odour gradient plus inertia::
+
+    V_i^m = mu * R1 * grad(OF)(X_i^m) + alpha * R2 * V_i^(m-1)
+
+Velocity limit, eq. (10), per coordinate j::
+
+    |V_ij^m| = min(|mu R1 dOF/dx_j + alpha R2 V_ij^(m-1)|, |gamma V_ij^(m-1)|)   (sign of the first kept)
+
+Forward move, eq. (11), with Delta T = 1: ``Y_i^(m+1) = X_i^m + V_i^m``.
+Rotational local search, eq. (12): ``Z_i^(m+1,k) = Y_i^(m+1) + R3 * Y_i^(m+1)``, k = 1..K.
+Selection, eq. (13): X_i^(m+1) is the best of Y_i^(m+1) and its K points Z.
+
+Choices made here (the paper and the original leave them open):
+
+- Minimisation. The original maximises an odour function OF; the cost is its negative, OF = -TSS, so eq. (9)
+  reads ``V = -mu R1 grad(TSS) + alpha R2 V_prev`` and eq. (13) takes the lowest cost (as the paper says).
+- Random numbers: R1 and R2 are drawn per shark and stage in [0, 1) and scale the whole gradient and the whole
+  previous velocity (a vector equation with scalar factors, so the gradient keeps its direction); R3 is drawn per
+  local-search point in [-1, 1) and scales the whole position (a point on the ray through Y), as printed.
+- Zero previous velocity: eq. (10) would pin the velocity at zero forever (min(|v|, gamma * 0) = 0). A coordinate
+  whose previous velocity is exactly zero (every coordinate at the first stage, V^0 = 0, and a coordinate stopped
+  at a wall) takes the unlimited eq. (9) value instead.
+- Bounds: the moves of eqs. (11) and (12) are projected onto the box (``Bounds.move``, ``Bounds.clip``) and the
+  stored velocity is the displacement actually travelled, Y - X.
+- The gradient is taken by finite differences of step h (``gradient.py``): central, or a second-order one-sided
+  stencil next to a wall; it costs 2 D evaluations per shark and stage, all counted in nfev.
+- mu, alpha, gamma are constant over the stages.
+
+Cost per stage: NP (2 D + 1 + K) evaluations in two calls of the objective (all probes of all sharks; all Y and Z
+points of all sharks); plus NP for the initial population.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from colpitts_core.optimize.bounds import Bounds
+from colpitts_core.optimize.config import InvalidConfigError, check_int, check_real
+from colpitts_core.optimize.gradient import gradient_from_probes, probe_points
+from colpitts_core.optimize.result import OptimizeResult
+from colpitts_core.optimize.tracking import Callback, Objective, Tracker
+
+
+@dataclass(frozen=True)
+class SSOConfig:
+    """Settings of shark smell optimisation, validated at construction.
+
+    Parameters
+    ----------
+    population : int
+        Number of sharks NP (>= 2). Default 50, the paper's.
+    iterations : int
+        Number of stages M (>= 1). Default 30, the paper's.
+    mu : float
+        Gradient constant mu of eq. (9) (> 0). Default 1.0: near the tuning minimum the TSS curvature along k3 is
+        about 0.84, so a full gradient step with R1 in [0, 1) never overshoots.
+    alpha : float
+        Inertia constant alpha of eq. (9), in (0, 1) as the paper requires. Default 0.1.
+    gamma : float
+        Velocity limit ratio gamma of eq. (10) (> 0). Default 4.0: a shark may at most quadruple its speed per stage.
+    local_points : int
+        Number K of rotational local-search points per shark, eq. (12) (>= 1). Default 3.
+    gradient_step : float
+        Finite-difference step h of the gradient (> 0; the box must be wider than 2 h). Default 1e-4.
+    """
+
+    population: int = 50
+    iterations: int = 30
+    mu: float = 1.0
+    alpha: float = 0.1
+    gamma: float = 4.0
+    local_points: int = 3
+    gradient_step: float = 1e-4
+
+    def __post_init__(self) -> None:
+        check_int("population", self.population, minimum=2)
+        check_int("iterations", self.iterations, minimum=1)
+        check_int("local_points", self.local_points, minimum=1)
+        object.__setattr__(self, "mu", check_real("mu", self.mu, above=0.0))
+        object.__setattr__(self, "alpha", check_real("alpha", self.alpha, above=0.0, below=1.0))
+        object.__setattr__(self, "gamma", check_real("gamma", self.gamma, above=0.0))
+        object.__setattr__(self, "gradient_step", check_real("gradient_step", self.gradient_step, above=0.0))
+
+    def evaluations(self, dim: int) -> int:
+        """Evaluations of a full run in ``dim`` dimensions: NP + M NP (2 D + 1 + K)."""
+        return self.population * (1 + self.iterations * (2 * dim + 1 + self.local_points))
+
+
+class SharkSmellSolver:
+    """One SSO run; ``solve()`` performs it. Use ``shark_smell`` unless you need the solver object.
+
+    Parameters
+    ----------
+    objective : callable
+        Vectorised cost, points (S, D) -> costs (S,), minimised.
+    bounds : Bounds or sequence of (lower, upper)
+        The search box; every evaluated point lies in it.
+    config : SSOConfig
+        Algorithm settings.
+    rng : numpy.random.Generator or int or None
+        The one source of randomness (an int seeds ``numpy.random.default_rng``).
+    callback : callable, optional
+        ``callback(result)`` after each stage with the intermediate ``OptimizeResult``; returning True stops the run.
+    """
+
+    def __init__(
+        self,
+        objective: Objective,
+        bounds: Bounds | Sequence[tuple[float, float]],
+        *,
+        config: SSOConfig,
+        rng: np.random.Generator | int | None = None,
+        callback: Callback | None = None,
+    ) -> None:
+        self.bounds = Bounds.from_pairs(bounds)
+        if np.any(self.bounds.width <= 2.0 * config.gradient_step):
+            raise InvalidConfigError(
+                f"gradient_step = {config.gradient_step!r}: the bounds must be wider than 2 * gradient_step"
+            )
+        self.objective = objective
+        self.config = config
+        self.rng = np.random.default_rng(rng)
+        self.callback = callback
+
+    def solve(self) -> OptimizeResult:
+        """Run the M stages and return the best-so-far result."""
+        cfg, bounds, rng = self.config, self.bounds, self.rng
+        n, dim, k = cfg.population, self.bounds.dim, cfg.local_points
+        track = Tracker(self.objective, bounds)
+        x = bounds.sample(rng, n)
+        f_x = track(x)
+        velocity = np.zeros((n, dim))
+        track.end_iteration()
+        sharks = np.arange(n)
+        for _stage in range(cfg.iterations):
+            probes, stencils = probe_points(x, bounds=bounds, step=cfg.gradient_step)
+            grad = gradient_from_probes(f_x, track(probes), stencils, step=cfg.gradient_step)
+            r1 = rng.random((n, 1))
+            r2 = rng.random((n, 1))
+            raw = -cfg.mu * r1 * grad + cfg.alpha * r2 * velocity  # eq. (9), OF = -cost
+            limited = np.sign(raw) * np.minimum(np.abs(raw), cfg.gamma * np.abs(velocity))  # eq. (10)
+            velocity = np.where(velocity == 0.0, raw, limited)
+            y, velocity = bounds.move(x, velocity)  # eq. (11), Delta T = 1
+            r3 = rng.uniform(-1.0, 1.0, (n, k, 1))
+            z = bounds.clip(y[:, None, :] * (1.0 + r3))  # eq. (12)
+            candidates = np.concatenate([y[:, None, :], z], axis=1)  # (NP, 1 + K, D)
+            f_candidates = track(candidates.reshape(n * (1 + k), dim)).reshape(n, 1 + k)
+            best = np.argmin(f_candidates, axis=1)  # eq. (13)
+            x = candidates[sharks, best]
+            f_x = f_candidates[sharks, best]
+            track.end_iteration()
+            if self.callback is not None and self.callback(track.result("in progress")) is True:
+                return track.result("stopped by the callback")
+        return track.result(f"completed {cfg.iterations} stages")
+
+
+def shark_smell(
+    objective: Objective,
+    bounds: Bounds | Sequence[tuple[float, float]],
+    *,
+    config: SSOConfig | None = None,
+    rng: np.random.Generator | int | None = None,
+    callback: Callback | None = None,
+) -> OptimizeResult:
+    """Minimise a vectorised ``objective`` (S, D) -> (S,) over ``bounds`` by shark smell optimisation.
+
+    See ``SharkSmellSolver`` for the parameters and the module docstring for eqs. (9)-(13) and the choices made.
+    The same ``rng`` seed gives the same result bit for bit.
+    """
+    return SharkSmellSolver(objective, bounds, config=config or SSOConfig(), rng=rng, callback=callback).solve()
