@@ -1,0 +1,164 @@
+"""The recorder node /colpitts_recorder: serialized messages of the run's topics into a rosbag2 MCAP bag.
+
+Subscriptions are ``raw=True`` (the CDR bytes as they arrived, never decoded
+and re-encoded), reliable with the graph's depth (colpitts_graph.topics).
+Timestamps follow rosbag2's recorder (rosbag2_transport, Jazzy): with
+``use_sim_time`` (the default here, as the graph runs on /clock) the log time
+is the node clock's ``now()`` - the latest /clock seen - and without it the
+middleware's reception time; the publish time is the middleware's source
+timestamp (the publisher's wall clock) either way. A topic's channel is
+created at its first message, with the publishers' offered QoS at that time
+(as rosbag2 does on discovery); subscribed topics that got no message are
+added with a count of 0 when the bag is finished.
+
+Stopping: SIGINT or SIGTERM does not shut the context down at once (rclpy's
+default handler would, and the messages still in flight would be lost);
+the node drains until nothing has arrived for ``drain_quiet`` seconds, then
+the bag is finished (metadata.yaml + a complete .mcap) and the exit status is 0.
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import threading
+import time
+from collections.abc import Sequence
+from functools import partial
+from typing import Any
+
+import rclpy
+from colpitts_graph.topics import RECORDED_TOPICS, RECORDER_NODE
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+
+from colpitts_recorder.bag_writer import BagWriter
+from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
+from colpitts_recorder.metadata import qos_dict
+
+_SEQUENCE_UNSUPPORTED = 2**64 - 1
+_BURST = 256
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of ``pkg/msg/Type``; ``DefinitionNotFoundError`` if it is not installed."""
+    package, _, name = type_name.rpartition("/")
+    try:
+        return getattr(importlib.import_module(package.replace("/", ".")), name)
+    except (ImportError, AttributeError, ValueError):
+        raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
+
+
+class Recorder(Node):
+    """Subscribe to ``topics`` (name -> (type, QoS)) and write every message to ``writer``."""
+
+    def __init__(
+        self,
+        writer: BagWriter,
+        topics: dict[str, tuple[str, QoSProfile]] | None = None,
+        *,
+        use_sim_time: bool = True,
+        flush_period: float = 0.25,
+    ) -> None:
+        super().__init__(RECORDER_NODE, parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)])
+        self._writer = writer
+        self._sim_time = use_sim_time
+        self._definitions: dict[str, MessageDefinition] = {}
+        self._by_topic: dict[str, Subscription] = {}
+        self.last_message_time = time.monotonic()
+        for topic, (type_name, qos) in (topics or RECORDED_TOPICS).items():
+            self._definitions[topic] = message_definition(type_name)
+            self._by_topic[topic] = self.create_subscription(
+                message_class(type_name), topic, partial(self._on_message, topic), qos, raw=True
+            )
+        # A steady timer: the node clock is sim time and stops with the run.
+        self.create_timer(flush_period, self._on_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        self._write(topic, data, info)
+        # The executor takes one message per wait; taking the rest of a burst here saves a wait
+        # (the bulk of rclpy's per-message cost) for each. Bounded, so other topics are not starved.
+        subscription = self._by_topic[topic]
+        with subscription.handle:
+            for _ in range(_BURST):
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._write(topic, *taken)
+        self.last_message_time = time.monotonic()
+
+    def _write(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        if not self._writer.has_topic(topic):
+            self._add_channel(topic)
+        log_time = self.get_clock().now().nanoseconds if self._sim_time else info["received_timestamp"]
+        sequence = info.get("publication_sequence_number", 0)
+        self._writer.write(
+            topic,
+            data,
+            log_time_ns=log_time,
+            publish_time_ns=info["source_timestamp"],
+            sequence=0 if sequence == _SEQUENCE_UNSUPPORTED else sequence % 2**32,
+        )
+
+    def _add_channel(self, topic: str) -> None:
+        offered = [qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+        self._writer.add_topic(topic, self._definitions[topic], offered_qos_profiles=offered)
+
+    def _on_flush(self) -> None:
+        self._writer.flush()
+
+    def add_silent_topics(self) -> None:
+        """Give every subscribed topic without messages its (empty) channel, as rosbag2 lists it."""
+        for topic in self._definitions:
+            if not self._writer.has_topic(topic):
+                self._add_channel(topic)
+
+
+def record(
+    bag_dir: str,
+    *,
+    writer: BagWriter,
+    use_sim_time: bool,
+    flush_period: float,
+    drain_quiet: float,
+    drain_limit: float,
+    args: Sequence[str] | None = None,
+) -> dict[str, int]:
+    """Record until SIGINT/SIGTERM, drain, finish the bag; return the per-topic counts."""
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with writer:
+            node = Recorder(writer, use_sim_time=use_sim_time, flush_period=flush_period)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            node.get_logger().info(f"recording to {bag_dir}")
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.1)
+            node.get_logger().info("stopping: draining messages still in flight")
+            deadline = time.monotonic() + drain_limit
+            node.last_message_time = time.monotonic()
+            while time.monotonic() - node.last_message_time < drain_quiet and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            node.add_silent_topics()
+            counts = writer.counts
+            node.get_logger().info(f"bag {bag_dir} finished: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+            executor.remove_node(node)
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return counts
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point ``recorder`` (ros2 run style); the same as ``python -m colpitts_recorder``."""
+    from colpitts_recorder.cli import main as cli_main
+
+    return cli_main(args)
