@@ -12,7 +12,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Backstepping synchronisation controller node: U from master and slave states, enable service, live gains.",
+    description=(
+        "Backstepping synchronisation controller node: U from master and slave states, enable service, live gains."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": ["controller = backstepping_controller.controller_node:main"]},
 )

@@ -11,8 +11,7 @@ so "next step" is exact.
 
 from __future__ import annotations
 
-import rclpy
-from colpitts_graph.node_support import check_finite, spin
+from colpitts_graph.node_support import check_finite, run
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -149,8 +148,7 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    return spin(ControllerNode())
+    return run(ControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -1,21 +1,25 @@
 """Pieces every node of the ring shares: the non-finite fault, state messages, the spin-until-shutdown main.
 
 A node that would publish a non-finite value raises ``NonFiniteError`` from
-its callback instead; ``spin`` logs it and returns exit status 1, so the
+its callback instead; ``run`` logs it and returns exit status 1, so the
 launcher sees the node die and ends the run with a non-zero exit.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+from collections.abc import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
+BAD_PARAMETER_EXIT_STATUS = 2
 
 
 class NonFiniteError(RuntimeError):
@@ -39,8 +43,18 @@ def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[fl
     return msg
 
 
-def spin(node: Node) -> int:
-    """Spin ``node`` until Ctrl-C, external shutdown or a fault; destroy it; return the exit status."""
+def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
+    """The ``main`` of a ring node: init, construct, spin until Ctrl-C, shutdown or a fault; the exit status.
+
+    A bad parameter (range, type, an inadmissible value) is one line on stderr and exit status 2.
+    """
+    rclpy.init(args=args)
+    try:
+        node = make_node()
+    except (ValueError, ParameterException) as error:
+        print(f"{sys.argv[0]}: error: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return BAD_PARAMETER_EXIT_STATUS
     status = 0
     try:
         rclpy.spin(node)

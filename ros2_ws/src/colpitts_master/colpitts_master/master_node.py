@@ -15,8 +15,7 @@ import json
 import time
 
 import numpy as np
-import rclpy
-from colpitts_graph.node_support import check_finite, spin, state_message
+from colpitts_graph.node_support import check_finite, run, state_message
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
@@ -202,8 +201,7 @@ class MasterNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    return spin(MasterNode())
+    return run(MasterNode, args)
 
 
 if __name__ == "__main__":

@@ -7,8 +7,7 @@ S_{k+1}. S_0 is published by the start service once the ring is connected.
 
 from __future__ import annotations
 
-import rclpy
-from colpitts_graph.node_support import check_finite, spin, state_message
+from colpitts_graph.node_support import check_finite, run, state_message
 from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
@@ -86,8 +85,7 @@ class SlaveNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    return spin(SlaveNode())
+    return run(SlaveNode, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,288 @@
+"""``python -m colpitts_bringup``: run the synchronisation graph, one process per node, and summarise it.
+
+Phases: start the node processes; wait until the graph is connected (polling
+services and endpoints, no fixed sleeps); enable at once if --enable-at is 0;
+start the slave (S_0) and the master; supervise (enable when sim time reaches
+--enable-at, notice a dead node within 0.1 s, a stalled ring within
+``STALL_TIMEOUT_S``); fetch the master's timing statistics; stop the ring
+nodes with SIGINT (then SIGTERM, SIGKILL), the recorder last; print the summary.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from colpitts_graph.topics import CONTROLLER_NODE, DEFAULT_WINDOW, MASTER_NODE, RECORDER_NODE, SLAVE_NODE
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import SetBool, Trigger
+
+from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
+from colpitts_bringup.summary import format_text, save_states, summarize
+from colpitts_bringup.supervisor import SupervisorNode
+from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_core.scenario import Scenario
+
+PROG = "colpitts_bringup"
+CONNECT_TIMEOUT_S = 60.0
+STALL_TIMEOUT_S = 10.0
+SERVICE_TIMEOUT_S = 10.0
+DEATH_POLL_S = 0.1
+RUN_FAILED = 1
+
+
+class RunError(Exception):
+    """The run cannot go on (a node died, the graph did not connect, the ring stalled); the message says why."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run of the graph, validated at construction (the scenario checks duration, rate and enable time)."""
+
+    duration: float = 70.0
+    rate_hz: float = 1000.0
+    rtf: float = 1.0
+    enable_at: float = 20.0
+    window: int = DEFAULT_WINDOW
+    params_file: str | None = None
+    record_dir: str | None = None
+    master_x0: tuple[float, ...] | None = None
+    slave_x0: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.rate_hz > 0:
+            raise ValueError(f"--rate must be > 0, got {self.rate_hz!r}")
+        if not self.rtf >= 0:
+            raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
+        self.scenario  # noqa: B018 - validates duration and enable time as whole steps
+        if self.params_file is not None and not Path(self.params_file).is_file():
+            raise ValueError(f"--params: no such file: {self.params_file}")
+
+    @property
+    def scenario(self) -> Scenario:
+        return Scenario(dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at)
+
+
+def node_specs(config: RunConfig) -> list[NodeSpec]:
+    """The ring's node processes (master, slave, controller) and, when recording, the recorder last."""
+    common = ["-p", f"rate_hz:={float(config.rate_hz)!r}"]
+    if config.params_file is not None:
+        common += ["--params-file", config.params_file]
+    master = [
+        "-p",
+        f"rtf:={float(config.rtf)!r}",
+        "-p",
+        f"steps:={config.scenario.n_steps}",
+        "-p",
+        f"window:={config.window}",
+    ]
+    if config.master_x0 is not None:
+        master += ["-p", f"initial_state:={list(map(float, config.master_x0))}"]
+    slave = [] if config.slave_x0 is None else ["-p", f"initial_state:={list(map(float, config.slave_x0))}"]
+    specs = [
+        NodeSpec(MASTER_NODE, "colpitts_master", ("--ros-args", *common, *master)),
+        NodeSpec(SLAVE_NODE, "colpitts_slave", ("--ros-args", *common, *slave)),
+        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ("--ros-args", *common)),
+    ]
+    if config.record_dir is not None:
+        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,)))
+    return specs
+
+
+class Run:
+    """Drives one run: spins the supervisor while watching the node processes."""
+
+    def __init__(self, config: RunConfig, node: SupervisorNode, processes: list[NodeProcess]) -> None:
+        self.config, self.node, self.processes = config, node, processes
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+        self.enable_message: str | None = None
+
+    def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
+        """Spin until ``condition()`` is truthy; RunError on a dead node or after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        next_poll = 0.0
+        while not (result := condition()):
+            now = time.monotonic()
+            if now >= next_poll:
+                self.check_alive()
+                if now > deadline:
+                    raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
+                next_poll = now + DEATH_POLL_S
+            self.executor.spin_once(timeout_sec=DEATH_POLL_S)
+        return result
+
+    def check_alive(self) -> None:
+        dead = first_dead(self.processes)
+        if dead is not None:
+            raise RunError(f"node {dead.name} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+
+    def call(self, client, request, *, timeout_s: float = SERVICE_TIMEOUT_S):
+        """Call a service and wait for the response while watching the processes."""
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout_s=timeout_s, what=lambda: f"no response from {client.srv_name}")
+        return future.result()
+
+    def pause(self, seconds: float) -> None:
+        """Keep spinning (and watching) for ``seconds``: the pause between two polls of a refusing service."""
+        end = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= end, timeout_s=seconds + 1.0, what=lambda: "pause")
+
+    def call_until_success(self, client, request, *, timeout_s: float):
+        """Call a Trigger service until it answers success (a node refuses while it is not connected)."""
+        deadline = time.monotonic() + timeout_s
+        while not (response := self.call(client, request)).success:
+            if time.monotonic() > deadline:
+                raise RunError(f"{client.srv_name} refused for {timeout_s:.0f} s: {response.message}")
+            self.pause(0.05)
+        return response
+
+    def request_enable(self) -> None:
+        """Enable the controller now, without waiting: the supervisor keeps receiving while the call is in flight."""
+        future = self.node.enable.call_async(SetBool.Request(data=True))
+        future.add_done_callback(lambda f: setattr(self, "enable_message", f.result().message))
+
+    def execute(self) -> dict:
+        """Connect, start, supervise to the last step; the master's timing statistics."""
+        node = self.node
+        self.spin_until(
+            lambda: node.connection_gap() is None,
+            timeout_s=CONNECT_TIMEOUT_S,
+            what=lambda: f"graph not connected: {node.connection_gap()}",
+        )
+        enable_step = self.config.scenario.enable_step
+        enable_requested = enable_step == 0
+        if enable_requested:
+            self.enable_message = self.call(node.enable, SetBool.Request(data=True)).message
+        self.call_until_success(node.slave_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
+        self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
+        progress_step, progress_at, next_poll = -1, time.monotonic(), 0.0
+        while not node.complete():
+            self.executor.spin_once(timeout_sec=DEATH_POLL_S)
+            if not enable_requested and node.slave_step >= enable_step:
+                enable_requested = True
+                self.request_enable()
+            now = time.monotonic()
+            if now >= next_poll:
+                self.check_alive()
+                if node.slave_step != progress_step:
+                    progress_step, progress_at = node.slave_step, now
+                elif now - progress_at > STALL_TIMEOUT_S:
+                    raise RunError(f"ring stalled: no slave state after step {progress_step} for {STALL_TIMEOUT_S} s")
+                next_poll = now + DEATH_POLL_S
+        stats = json.loads(self.call_until_success(node.master_stats, Trigger.Request(), timeout_s=10.0).message)
+        self.spin_until(
+            lambda: self.enable_message is not None,
+            timeout_s=SERVICE_TIMEOUT_S,
+            what=lambda: "no response from the enable service",
+        )
+        return stats
+
+
+def recorder_available() -> bool:
+    """Whether ``python -m colpitts_recorder`` can run here."""
+    try:
+        return importlib.util.find_spec("colpitts_recorder.__main__") is not None
+    except ImportError:
+        return False
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGTERM ends the launcher like Ctrl-C: the nodes are stopped in order."""
+    raise KeyboardInterrupt
+
+
+def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dict | None, str | None]:
+    """Run the graph once: (exit status, summary or None, error message or None)."""
+    signal.signal(signal.SIGTERM, _interrupt)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = SupervisorNode(
+        n_steps=config.scenario.n_steps, dt=config.scenario.dt, recording=config.record_dir is not None
+    )
+    processes = [NodeProcess(spec) for spec in node_specs(config)]
+    ring = [p for p in processes if p.name != RECORDER_NODE]
+    recorder = [p for p in processes if p.name == RECORDER_NODE]
+    status, summary, error = 0, None, None
+    try:
+        run = Run(config, node, processes)
+        stats = run.execute()
+        record = node.record()
+        if save_path is not None:
+            save_states(save_path, record)
+        bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
+        summary = summarize(record, stats=stats, bag=bag)
+        summary["enable_response"] = run.enable_message
+    except RunError as failure:
+        status, error = RUN_FAILED, str(failure)
+    except KeyboardInterrupt:
+        status, error = 130, "interrupted"
+    finally:
+        stopped = stop(ring)
+        stopped.update(stop(recorder, grace_s=30.0))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if status == 0:
+        failed = {name: code for name, code in stopped.items() if code != 0}
+        if failed:
+            status = RUN_FAILED
+            error = "; ".join(f"node {name} ended with {describe_status(code)}" for name, code in failed.items())
+    return status, summary, error
+
+
+def _state(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise ValueError(f"a state is three comma-separated numbers x,y,z, got {text!r}")
+    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+
+
+def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]:
+    parser = ArgumentParser(prog=PROG, description="Run the master-slave Colpitts synchronisation graph.")
+    parser.add_argument("--duration", type=finite_float, default=70.0, help="sim time to run, s (default 70)")
+    parser.add_argument("--rate", type=finite_float, default=1000.0, help="steps per second, 1/h (default 1000)")
+    parser.add_argument("--rtf", type=finite_float, default=1.0, help="real-time factor, 0 = as fast as possible")
+    parser.add_argument("--enable-at", type=finite_float, default=20.0, help="sim time of the enable call, s")
+    parser.add_argument("--params", metavar="FILE.yaml", help="a --ros-args --params-file for the nodes")
+    parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
+    parser.add_argument("--window", type=int, default=DEFAULT_WINDOW, help="steps the master may run ahead")
+    parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
+    parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
+    parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    args = parser.parse_args(argv)
+    if args.record is not None and not recorder_available():
+        raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
+    config = RunConfig(
+        duration=args.duration,
+        rate_hz=args.rate,
+        rtf=args.rtf,
+        enable_at=args.enable_at,
+        window=args.window,
+        params_file=args.params,
+        record_dir=args.record,
+        master_x0=args.master_x0,
+        slave_x0=args.slave_x0,
+    )
+    return config, args.json, args.save_states
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    config, as_json, save_path = parse_args(argv)
+    status, summary, error = launch(config, save_path=save_path)
+    if error is not None:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+    if summary is not None:
+        print(json.dumps(summary) if as_json else format_text(summary), flush=True)
+    return status
+
+
+def entry_point() -> int:
+    return run(main, None, prog=PROG)

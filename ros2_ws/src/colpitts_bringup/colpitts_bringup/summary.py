@@ -1,0 +1,132 @@
+"""What a run produced, as received by the supervisor, and its summary.
+
+Everything here is pure: arrays in, plain values out. The TSS is the core's
+``colpitts_core.cost.tss`` over the received states, so it equals the offline
+simulator's for the same schedule when the run is the same scheme.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from colpitts_core.cost import tss
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """States and inputs received during a run of ``n_steps`` steps of ``dt``.
+
+    master, slave : (N+1, 3) states at t_k = k dt; u : (N,); enabled : (N,) bool; gains : (N, 3) (k1, k2, k3).
+    """
+
+    dt: float
+    master: np.ndarray
+    slave: np.ndarray
+    u: np.ndarray
+    enabled: np.ndarray
+    gains: np.ndarray
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.u)
+
+    @property
+    def t(self) -> np.ndarray:
+        """(N+1,) the step times."""
+        return np.arange(self.n_steps + 1) * self.dt
+
+
+def changes(values: np.ndarray) -> np.ndarray:
+    """Indices k where ``values[k]`` differs from ``values[k-1]``, and 0; ``values`` of shape (N, ...)."""
+    if len(values) == 0:
+        return np.zeros(0, dtype=int)
+    flat = values.reshape(len(values), -1)
+    return np.concatenate(([0], 1 + np.flatnonzero(np.any(flat[1:] != flat[:-1], axis=1))))
+
+
+def enable_step(record: RunRecord) -> int | None:
+    """The first step computed with the controller enabled, or None."""
+    on = np.flatnonzero(record.enabled)
+    return int(on[0]) if on.size else None
+
+
+def gains_timeline(record: RunRecord) -> list[dict]:
+    """The gains in force from each step where they changed: [{step, t, k1, k2, k3}, ...]."""
+    return [
+        {"step": int(k), "t": float(k * record.dt), **dict(zip(("k1", "k2", "k3"), map(float, record.gains[k])))}
+        for k in changes(record.gains)
+    ]
+
+
+def enable_timeline(record: RunRecord) -> list[dict]:
+    """The controller state from each step where it changed: [{step, t, enabled}, ...]."""
+    return [
+        {"step": int(k), "t": float(k * record.dt), "enabled": bool(record.enabled[k])} for k in changes(record.enabled)
+    ]
+
+
+def summarize(record: RunRecord, *, stats: dict, bag: str | None) -> dict:
+    """The run summary: the scheme's figures from ``record``, the timing ones from the master's ``stats``."""
+    k_on = enable_step(record)
+    error = record.master[-1] - record.slave[-1]
+    return {
+        "steps": record.n_steps,
+        "dt": record.dt,
+        "enable_step": k_on,
+        "tss_after_enable": None if k_on is None else tss(record.master, record.slave, dt=record.dt, start_step=k_on),
+        "final_error_norm": float(np.linalg.norm(error)),
+        "achieved_rate_hz": stats.get("achieved_rate_hz"),
+        "wall_time_s": stats.get("wall_time_s"),
+        "rtf": stats.get("rtf"),
+        "overruns": stats.get("overruns"),
+        "latency_ms_p50": stats.get("latency_ms_p50"),
+        "latency_ms_p99": stats.get("latency_ms_p99"),
+        "latency_ms_max": stats.get("latency_ms_max"),
+        "bag": bag,
+        "gains": gains_timeline(record),
+        "enable": enable_timeline(record),
+    }
+
+
+def _number(value: object, fmt: str) -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, fmt)
+
+
+def format_text(summary: dict) -> str:
+    """The summary as a few human-readable lines."""
+    lines = [
+        f"steps              {summary['steps']} (h = {summary['dt']} s)",
+        f"enable_step        {_number(summary['enable_step'], 'd')}",
+        f"tss_after_enable   {_number(summary['tss_after_enable'], '.6g')}",
+        f"final_error_norm   {_number(summary['final_error_norm'], '.3e')}",
+        f"achieved_rate_hz   {_number(summary['achieved_rate_hz'], '.1f')} (rtf {summary['rtf']})",
+        f"overruns           {_number(summary['overruns'], 'd')}",
+        f"latency_ms         p50 {_number(summary['latency_ms_p50'], '.3f')}, "
+        f"p99 {_number(summary['latency_ms_p99'], '.3f')}, max {_number(summary['latency_ms_max'], '.3f')}",
+        f"bag                {summary['bag'] or '-'}",
+    ]
+    lines += [
+        f"gains from step {g['step']:<8} k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, k3 = {g['k3']:.6g}"
+        for g in summary["gains"]
+    ]
+    lines += [
+        f"controller from step {e['step']:<3} {'enabled' if e['enabled'] else 'disabled'}" for e in summary["enable"]
+    ]
+    return "\n".join(lines)
+
+
+def save_states(path: str, record: RunRecord) -> None:
+    """Write the received arrays to ``path`` (.npz): t, master, slave, u, enabled, gains, dt."""
+    np.savez(
+        path,
+        t=record.t,
+        master=record.master,
+        slave=record.slave,
+        u=record.u,
+        enabled=record.enabled,
+        gains=record.gains,
+        dt=record.dt,
+    )
