@@ -12,12 +12,19 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
 
 # Table 1, experiment 2 (SSO).
 INITIAL_GAINS = {"k1": 1.4077e-07, "k2": 0.0, "k3": 2.4982}
+RANGES = {"k1": (0.0, PAPER_PARAMS.b), "k2": (0.0, 0.0), "k3": (0.0, 1.0e3)}
+DESCRIPTIONS = {
+    "k1": f"first backstepping gain, 0 <= k1 < b = {PAPER_PARAMS.b}",
+    "k2": "second backstepping gain, must be 0",
+    "k3": "third backstepping gain, k3 >= 0",
+}
 
 
 class ParamTargetNode(Node):
@@ -25,23 +32,16 @@ class ParamTargetNode(Node):
 
     def __init__(self, node_name: str) -> None:
         super().__init__(node_name)
-        b = PAPER_PARAMS.b
-        ranges = {"k1": (0.0, b), "k2": (0.0, 0.0), "k3": (0.0, 1.0e3)}
-        descriptions = {
-            "k1": f"first backstepping gain, 0 <= k1 < b = {b}",
-            "k2": "second backstepping gain, must be 0",
-            "k3": "third backstepping gain, k3 >= 0",
-        }
         for name, value in INITIAL_GAINS.items():
-            low, high = ranges[name]
+            low, high = RANGES[name]
             descriptor = ParameterDescriptor(
-                description=descriptions[name],
+                description=DESCRIPTIONS[name],
                 floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
             )
             self.declare_parameter(name, value, descriptor)
         self.add_on_set_parameters_callback(self.on_set_parameters)
 
-    def on_set_parameters(self, parameters: list[rclpy.parameter.Parameter]) -> SetParametersResult:
+    def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         # Validate the triple as it would be after the set, so that k1 and k3 can be changed together.
         gains = {name: self.get_parameter(name).value for name in INITIAL_GAINS}
         gains.update({p.name: p.value for p in parameters if p.name in gains})

@@ -100,7 +100,7 @@ def parse_parameter_value(text: str) -> ParameterValue:
 
     ``2`` is an integer, ``2.0`` a double, ``true`` a bool, ``[1.0, 2.0]`` a double array, anything else a string
     (as in ``ros2 param set``, which uses the same ``rclpy.parameter.get_parameter_value``). Text that YAML cannot
-    scan at all is a string too, where rclpy would raise.
+    scan at all, and a YAML mapping or date, is the string as typed (where rclpy would raise or keep the object).
 
     Raises
     ------
@@ -114,6 +114,9 @@ def parse_parameter_value(text: str) -> ParameterValue:
     except OverflowError:  # an integer array element beyond int64
         raise ValueError(f"integer out of the int64 range in {text!r}") from None
     _check_int64(value, what=repr(text))
+    if value.type == ParameterType.PARAMETER_STRING and not isinstance(value.string_value, str):
+        # rclpy stores YAML's mapping or date as is, which fails only when sent; ros2cli means the text.
+        value.string_value = text
     return value
 
 
