@@ -1,19 +1,31 @@
-"""``python -m sso_tuner COMMAND``: evaluate gains, tune them, run the paper's experiments."""
+"""``python -m sso_tuner COMMAND``: evaluate gains, tune them, run the paper's experiments.
+
+``evaluate``: the TSS of one pair of gains. ``tune``: one SSO or PSO run, printed (``--json``: one object), saved
+(``--out``) and optionally pushed to the running controller (``--push``). ``experiments``: the paper's protocol,
+seeded runs of both algorithms, a table, CSV, JSON and the convergence figure in a directory.
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from colpitts_core.batch import evaluate_tss
-from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_core.batch import BatchEvaluator, evaluate_tss
+from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, positive_int, run
 from colpitts_core.closed_form import tss_closed_form
 from colpitts_core.gains import Gains
-from colpitts_core.scenario import Scenario
+from colpitts_core.optimize import InvalidBoundsError, gain_bounds
+from colpitts_core.optimize.bounds import DEFAULT_K1_BOUNDS, DEFAULT_K3_BOUNDS
+from colpitts_core.scenario import InvalidScenarioError, Scenario
+from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
 
 PROG = "sso_tuner"
+PUSH_FAILED = 1
 
 
 def add_scenario_options(parser: ArgumentParser) -> None:
@@ -26,7 +38,66 @@ def add_scenario_options(parser: ArgumentParser) -> None:
 
 
 def scenario_from(args) -> Scenario:
-    return Scenario(dt=args.dt, t_final=args.t_final, enable_at=args.enable_at)
+    try:
+        return Scenario(dt=args.dt, t_final=args.t_final, enable_at=args.enable_at)
+    except InvalidScenarioError as error:
+        raise UsageError(f"--dt/--t-final/--enable-at: {error}") from None
+
+
+def int_at_least(minimum: int):
+    """argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def add_tuning_options(parser: ArgumentParser, *, seed_help: str) -> None:
+    """The optimiser, search-box and scenario options shared by ``tune`` and ``experiments``."""
+    parser.add_argument("--seed", type=int_at_least(0), default=0, help=seed_help)
+    parser.add_argument("--population", type=int_at_least(2), default=50, help="population size (default 50)")
+    parser.add_argument("--iterations", type=positive_int, default=30, help="iterations / SSO stages (default 30)")
+    parser.add_argument(
+        "--k1-bounds",
+        type=finite_float,
+        nargs=2,
+        default=DEFAULT_K1_BOUNDS,
+        metavar=("LO", "HI"),
+        help="search interval of k1, inside 0 <= k1 < b (default %(default)s)",
+    )
+    parser.add_argument(
+        "--k3-bounds",
+        type=finite_float,
+        nargs=2,
+        default=DEFAULT_K3_BOUNDS,
+        metavar=("LO", "HI"),
+        help="search interval of k3, inside k3 >= 0 (default %(default)s)",
+    )
+    add_scenario_options(parser)
+
+
+def setup_from(args, *, algorithm: str) -> TuningSetup:
+    """The ``TuningSetup`` of the options; a bad search box names its option."""
+    scenario = scenario_from(args)
+    try:
+        bounds = gain_bounds(k1=tuple(args.k1_bounds), k3=tuple(args.k3_bounds), b=scenario.params.b)
+    except InvalidBoundsError as error:
+        raise UsageError(f"--{error.name or 'k1'}-bounds: {error}") from None
+    return TuningSetup(
+        algorithm=algorithm,
+        seed=args.seed,
+        population=args.population,
+        iterations=args.iterations,
+        scenario=scenario,
+        bounds=bounds,
+    )
 
 
 def evaluate(args) -> int:
@@ -58,6 +129,75 @@ def evaluate(args) -> int:
     return 0
 
 
+def tune_command(args) -> int:
+    setup = setup_from(args, algorithm=args.algorithm)
+    target = checked_target(args.target) if args.push else None
+    result = tune(setup)
+    record = result_record(setup, result)
+    failure = None
+    if target is not None:
+        failure = push_to(target, k1=record["k1"], k3=record["k3"], timeout_s=args.timeout)
+        record["push"] = {"target": target, "ok": failure is None, "error": failure}
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(record, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(record))
+    else:
+        print(
+            f"{setup.algorithm.upper()} (seed {setup.seed}, population {setup.population}, "
+            f"{setup.iterations} iterations): k1 = {record['k1']:.6e}, k3 = {record['k3']:.6f}, "
+            f"TSS = {record['tss']:.10g}  ({record['nfev']} evaluations, {record['wall_s']:.2f} s)"
+        )
+        if target is not None and failure is None:
+            print(f"pushed k1, k3 to {target}")
+    if failure is not None:
+        print(f"{PROG}: error: push to {target} failed: {failure}", file=sys.stderr)
+        return PUSH_FAILED
+    return 0
+
+
+def checked_target(text: str) -> str:
+    """The fully qualified node name of ``--target``, checked before any work is done."""
+    # ROS is imported only when pushing: tune and experiments run without a ROS graph.
+    from colpitts_graph.params import absolute_node_name
+
+    try:
+        return absolute_node_name(text)
+    except ValueError as error:
+        raise UsageError(f"--target: {error}") from None
+
+
+def push_to(target: str, *, k1: float, k3: float, timeout_s: float) -> str | None:
+    """Push the gains from a short-lived client node; None on success, else the one-line reason."""
+    from colpitts_graph.params import ParameterServiceError, parameter_client_node
+
+    from sso_tuner.push import push_gains
+
+    try:
+        with parameter_client_node() as node:
+            push_gains(node, target=target, k1=k1, k3=k3, timeout_s=timeout_s)
+    except ParameterServiceError as error:
+        return str(error)
+    return None
+
+
+def experiments_command(args) -> int:
+    from tqdm import tqdm
+
+    from sso_tuner.experiments import format_table, run_experiments, summarise, write_outputs
+
+    setup = setup_from(args, algorithm="sso")
+    evaluator = BatchEvaluator(setup.scenario)
+    total = args.runs * args.iterations * len(ALGORITHMS)
+    with tqdm(total=total, file=sys.stderr, desc="experiments", unit="it", leave=False) as bar:
+        records = run_experiments(setup, runs=args.runs, evaluator=evaluator, on_iteration=bar.update)
+    paths = write_outputs(args.out, records)
+    print(format_table(records, summarise(records)), end="")
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
 def build_parser() -> ArgumentParser:
     parser = ArgumentParser(prog=PROG, description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
@@ -67,7 +207,44 @@ def build_parser() -> ArgumentParser:
     add_scenario_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(handler=evaluate)
+
+    p = commands.add_parser("tune", help="one SSO or PSO run; print, save and optionally push the gains")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="sso", help="optimiser (default sso)")
+    add_tuning_options(p, seed_help="seed of the run's random generator, >= 0 (default 0)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--out", type=Path, help="also save the JSON object to this file")
+    p.add_argument(
+        "--push",
+        action="store_true",
+        help="set k1 and k3 on the running controller in one SetParametersAtomically call",
+    )
+    p.add_argument(
+        "--target", default="/backstepping_controller", help="node to push to (default /backstepping_controller)"
+    )
+    p.add_argument(
+        "--timeout",
+        type=positive_finite,
+        default=10.0,
+        help="seconds to wait for the node and for its answer (default 10)",
+    )
+    p.set_defaults(handler=tune_command)
+
+    p = commands.add_parser("experiments", help="the paper's protocol: seeded SSO and PSO runs, Tables 1-2, Fig. 4")
+    p.add_argument("--runs", type=positive_int, default=10, help="runs per algorithm (default 10)")
+    add_tuning_options(p, seed_help="seed of run 1; run r uses seed + r - 1 (default 0)")
+    p.add_argument(
+        "--out", type=Path, default=Path("experiments_out"), help="output directory (default ./experiments_out)"
+    )
+    p.set_defaults(handler=experiments_command)
     return parser
+
+
+def positive_finite(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -21,7 +21,14 @@ DEFAULT_K3_BOUNDS = (0.0, 10.0)
 
 
 class InvalidBoundsError(ValueError):
-    """A search box that is empty, non-finite or outside the admissible set; the message names the coordinate."""
+    """A search box that is empty, non-finite or outside the admissible set; the message names the coordinate.
+
+    ``name`` is that coordinate's name (None if the error concerns the shape of the bounds).
+    """
+
+    def __init__(self, message: str, name: str | None = None) -> None:
+        super().__init__(message)
+        self.name = name
 
 
 @dataclass(frozen=True)
@@ -51,9 +58,9 @@ class Bounds:
         for name, lo, hi in zip(names, lower, upper, strict=True):
             for value in (lo, hi):
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                    raise InvalidBoundsError(f"bounds of {name} must be finite numbers, got [{lo!r}, {hi!r}]")
+                    raise InvalidBoundsError(f"bounds of {name} must be finite numbers, got [{lo!r}, {hi!r}]", name)
             if not lo < hi:
-                raise InvalidBoundsError(f"bounds of {name} must satisfy lower < upper, got [{lo!r}, {hi!r}]")
+                raise InvalidBoundsError(f"bounds of {name} must satisfy lower < upper, got [{lo!r}, {hi!r}]", name)
         object.__setattr__(self, "lower", tuple(float(v) for v in lower))
         object.__setattr__(self, "upper", tuple(float(v) for v in upper))
         object.__setattr__(self, "names", names)
@@ -110,9 +117,11 @@ def gain_bounds(
         Naming k1 or k3 if its interval is empty, non-finite or leaves the admissible set.
     """
     bounds = Bounds.from_pairs([k1, k3], names=("k1", "k3"))
-    (k1_lo, k3_lo), (k1_hi, _) = bounds.lower, bounds.upper
+    (k1_lo, k3_lo), (k1_hi, k3_hi) = bounds.lower, bounds.upper
     if not (k1_lo >= 0.0 and k1_hi < b):
-        raise InvalidBoundsError(f"bounds of k1 [{k1_lo!r}, {k1_hi!r}] leave the admissible set 0 <= k1 < b = {b!r}")
+        raise InvalidBoundsError(
+            f"bounds of k1 [{k1_lo!r}, {k1_hi!r}] leave the admissible set 0 <= k1 < b = {b!r}", "k1"
+        )
     if k3_lo < 0.0:
-        raise InvalidBoundsError(f"bounds of k3 [{k3_lo!r}, {bounds.upper[1]!r}] leave the admissible set k3 >= 0")
+        raise InvalidBoundsError(f"bounds of k3 [{k3_lo!r}, {k3_hi!r}] leave the admissible set k3 >= 0", "k3")
     return bounds
