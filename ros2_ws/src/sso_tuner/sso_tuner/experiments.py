@@ -65,7 +65,13 @@ def run_experiments(
     """
     if evaluator is None:
         evaluator = BatchEvaluator(setup.scenario)
-    callback = None if on_iteration is None else (lambda _result: on_iteration())
+    callback = None
+    if on_iteration is not None:
+
+        def callback(_result) -> None:
+            # Returns None whatever on_iteration returns (tqdm's update returns True at a refresh): never a stop.
+            on_iteration()
+
     records = []
     for algorithm in algorithms:
         for run in range(1, runs + 1):
