@@ -36,6 +36,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from std_srvs.srv import Trigger
 
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
@@ -76,6 +77,9 @@ class Recorder(Node):
             self._by_topic[topic] = self.create_subscription(
                 message_class(type_name), topic, partial(self._on_message, topic), qos, raw=True
             )
+        # Graph discovery (what a launcher sees) runs ahead of DDS matching: a publisher may be listed
+        # before its messages reach this node. ~/ready answers true once every subscription is matched.
+        self.create_service(Trigger, "~/ready", self._on_ready)
         # A steady timer: the node clock is sim time and stops with the run.
         self.create_timer(flush_period, self._on_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -108,6 +112,16 @@ class Recorder(Node):
     def _add_channel(self, topic: str) -> None:
         offered = [qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
         self._writer.add_topic(topic, self._definitions[topic], offered_qos_profiles=offered)
+
+    def unmatched_topics(self, topics: Sequence[str] | None = None) -> list[str]:
+        """The subscribed ``topics`` (default all) without a matched publisher yet."""
+        return [t for t in (topics or self._by_topic) if self._by_topic[t].get_publisher_count() < 1]
+
+    def _on_ready(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        missing = self.unmatched_topics()
+        response.success = not missing
+        response.message = "all subscriptions matched" if not missing else "not matched yet: " + ", ".join(missing)
+        return response
 
     def _on_flush(self) -> None:
         self._writer.flush()
