@@ -1,0 +1,228 @@
+"""Open a recorded bag (rosbag2 layout, MCAP storage) for analysis, intact or damaged, and read its messages.
+
+An intact bag is checked against its ``metadata.yaml`` (files, topics, per-topic
+and total counts must match the MCAP summary): a mismatch is an error. A bag
+whose ``.mcap`` is truncated or corrupt (no summary, or a torn record) is
+opened in *damaged* mode: the messages of its complete chunks are read (as
+``recover`` would keep them) and ``damaged`` says what is wrong, so callers
+can work on the readable part and say so. Messages are decoded from the
+``ros2msg`` schema stored in the bag (mcap-ros2-support), so no ROS
+installation of the types is needed to read a bag.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from colpitts_recorder.metadata import METADATA_FILE, BagMetadata, MetadataError, read_metadata
+from colpitts_recorder.recover import Salvage, salvage_records
+
+
+class BagError(ValueError):
+    """Not a bag, or a bag that cannot be used; the message is one line."""
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """One topic as the ``.mcap`` holds it."""
+
+    name: str
+    type: str
+    count: int
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """One recorded message: topic, times in ns, serialized CDR bytes."""
+
+    topic: str
+    type: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+class Bag:
+    """An opened bag; build it with ``open_bag``."""
+
+    def __init__(
+        self,
+        path: Path,
+        metadata: BagMetadata,
+        mcap_path: Path,
+        damaged: str,
+        topics: dict[str, TopicSummary],
+        span_ns: tuple[int, int],
+    ) -> None:
+        self.path = path
+        self.metadata = metadata
+        self.mcap_path = mcap_path
+        self.damaged = damaged
+        self.topics = topics
+        self.start_ns, self.end_ns = span_ns
+        self._decoders: dict[str, Callable[[bytes], Any]] = {}
+
+    @property
+    def message_count(self) -> int:
+        """Messages readable from the file."""
+        return sum(t.count for t in self.topics.values())
+
+    @property
+    def duration_ns(self) -> int:
+        """Span of the readable log times."""
+        return max(0, self.end_ns - self.start_ns)
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+        """The readable messages (of ``topics``, default all), in log-time order for an intact bag."""
+        wanted = set(topics) if topics is not None else None
+        for schema, channel, message in _iter_file(self.mcap_path, damaged=bool(self.damaged)):
+            if wanted is None or channel.topic in wanted:
+                self._remember_schema(channel.topic, schema)
+                yield RawMessage(
+                    channel.topic, schema.name if schema else "", message.log_time, message.publish_time, message.data
+                )
+
+    def decoded(self, topic: str) -> Iterator[tuple[RawMessage, Any]]:
+        """``(raw, decoded message)`` of ``topic``; ``BagError`` if its type cannot be decoded."""
+        for raw in self.messages([topic]):
+            yield raw, self._decoders[topic](raw.data)
+
+    def require_type(self, topic: str, type_name: str) -> None:
+        """``BagError`` unless ``topic`` is in the bag with type ``type_name``."""
+        summary = self.topics.get(topic)
+        if summary is None:
+            raise BagError(f"{self.path}: no messages on {topic}")
+        if summary.type != type_name:
+            raise BagError(f"{self.path}: {topic} has type {summary.type or '(none)'}, expected {type_name}")
+
+    def _remember_schema(self, topic: str, schema: Schema | None) -> None:
+        if topic in self._decoders:
+            return
+        if schema is None or schema.encoding != "ros2msg":
+            encoding = schema.encoding if schema else "no schema"
+            raise BagError(f"{self.path}: unknown message type on {topic} ({encoding}); cannot decode it")
+        try:
+            decoder = DecoderFactory().decoder_for("cdr", schema)
+        except Exception as error:
+            raise BagError(f"{self.path}: cannot decode {topic} of type {schema.name}: {error}") from None
+        if decoder is None:
+            raise BagError(f"{self.path}: cannot decode {topic} of type {schema.name}")
+
+        def decode(data: bytes) -> Any:
+            try:
+                return decoder(data)
+            except Exception as error:
+                raise BagError(f"{self.path}: a message on {topic} does not decode as {schema.name}: {error}") from None
+
+        self._decoders[topic] = decode
+
+
+def _iter_file(path: Path, *, damaged: bool) -> Iterator[tuple[Schema | None, Channel, Any]]:
+    if damaged:
+        salvage = Salvage()
+        for channel, message in salvage_records(path, salvage):
+            yield salvage.schemas.get(channel.schema_id), channel, message
+        return
+    with open(path, "rb") as stream:
+        yield from make_reader(stream).iter_messages(log_time_order=True)
+
+
+def _summary(path: Path) -> tuple[dict[str, TopicSummary], tuple[int, int]] | None:
+    """Topics and time span from the MCAP summary, or None if the file has no usable summary."""
+    try:
+        with open(path, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except (McapError, ValueError, OSError, EOFError, KeyError):
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    counts = summary.statistics.channel_message_counts
+    topics = {}
+    for channel_id, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        topics[channel.topic] = TopicSummary(channel.topic, schema.name if schema else "", counts.get(channel_id, 0))
+    return topics, (summary.statistics.message_start_time, summary.statistics.message_end_time)
+
+
+def _scan_damaged(path: Path) -> tuple[dict[str, TopicSummary], tuple[int, int], str]:
+    salvage = Salvage()
+    counts: dict[str, int] = {}
+    start, end = None, 0
+    for channel, message in salvage_records(path, salvage):
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        start = message.log_time if start is None else min(start, message.log_time)
+        end = max(end, message.log_time)
+    types = {}
+    for channel in salvage.channels.values():
+        schema = salvage.schemas.get(channel.schema_id)
+        types[channel.topic] = schema.name if schema else ""
+    topics = {name: TopicSummary(name, types.get(name, ""), n) for name, n in counts.items()}
+    return topics, (start or 0, end), salvage.problem or "the file is incomplete"
+
+
+def _check_consistent(path: Path, metadata: BagMetadata, topics: dict[str, TopicSummary]) -> None:
+    total = sum(t.count for t in topics.values())
+    if metadata.message_count != total:
+        raise BagError(
+            f"{path}: inconsistent {METADATA_FILE}: message_count {metadata.message_count}, the .mcap holds {total}"
+        )
+    for info in metadata.topics:
+        held = topics.get(info.name)
+        held_count = held.count if held else 0
+        if held_count != info.message_count:
+            raise BagError(
+                f"{path}: inconsistent {METADATA_FILE}: {info.name} has message_count "
+                f"{info.message_count}, the .mcap holds {held_count}"
+            )
+        if held is not None and held.type != info.type:
+            raise BagError(
+                f"{path}: inconsistent {METADATA_FILE}: {info.name} is {info.type} there, {held.type} in the .mcap"
+            )
+    missing = set(topics) - {t.name for t in metadata.topics}
+    if missing:
+        raise BagError(f"{path}: inconsistent {METADATA_FILE}: topics {sorted(missing)} are not listed")
+
+
+def open_bag(path: Path | str) -> Bag:
+    """Open and check the bag directory ``path``; ``BagError`` with a one-line reason if it is not usable."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag directory")
+    if not path.is_dir():
+        raise BagError(f"{path}: not a bag directory (a bag is a directory with {METADATA_FILE} and a .mcap)")
+    if not any(path.iterdir()):
+        raise BagError(f"{path}: empty directory, not a bag")
+    if not (path / METADATA_FILE).is_file():
+        if any(path.glob("*.mcap")):
+            raise BagError(
+                f"{path}: no {METADATA_FILE} (an unfinished recording?); "
+                f"salvage it with: python -m colpitts_analysis recover {path}"
+            )
+        raise BagError(f"{path}: not a bag: no {METADATA_FILE}")
+    try:
+        metadata = read_metadata(path)
+    except MetadataError as error:
+        raise BagError(str(error)) from None
+    if len(metadata.relative_file_paths) != 1:
+        raise BagError(f"{path}: {len(metadata.relative_file_paths)} storage files; only one-file bags are supported")
+    mcap_path = path / metadata.relative_file_paths[0]
+    if not mcap_path.is_file():
+        raise BagError(f"{path}: {METADATA_FILE} names {mcap_path.name}, which does not exist")
+    with open(mcap_path, "rb") as stream:
+        if stream.read(5) != b"\x89MCAP":
+            raise BagError(f"{mcap_path}: not an MCAP file")
+    summary = _summary(mcap_path)
+    if summary is not None:
+        topics, span = summary
+        _check_consistent(path, metadata, topics)
+        return Bag(path, metadata, mcap_path, "", topics, span)
+    topics, span, problem = _scan_damaged(mcap_path)
+    return Bag(path, metadata, mcap_path, f"{mcap_path.name} is damaged: {problem}", topics, span)

@@ -1,0 +1,104 @@
+"""``python -m colpitts_analysis info|report|play|export|recover BAG [--json] [--out DIR]``.
+
+Bad input (not a bag, empty or damaged metadata, unknown types, bad options)
+is one line on stderr and exit status 2. A damaged ``.mcap`` is read as far
+as it is complete; the output says so (and a warning goes to stderr).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from colpitts_analysis.bag import BagError, open_bag
+from colpitts_analysis.commands import export, info, report
+from colpitts_analysis.metrics import DEFAULT_THRESHOLD
+from colpitts_analysis.text import format_export, format_info, format_play, format_recover, format_report
+from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_recorder.bag_writer import BagWriterError
+from colpitts_recorder.metadata import MetadataError
+from colpitts_recorder.recover import RecoverError, recover
+
+PROG = "colpitts_analysis"
+
+
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(prog=PROG, description="Analyse a recorded run (a rosbag2 MCAP bag).")
+    verbs = parser.add_subparsers(dest="verb", required=True, metavar="COMMAND", parser_class=ArgumentParser)
+    common = ArgumentParser(add_help=False)
+    common.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + .mcap)")
+    common.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    verbs.add_parser("info", parents=[common], help="topics, types, counts, duration, rates, enable step, gains")
+    p = verbs.add_parser("report", parents=[common], help="TSS, settling time, peak error, gains; PNG figures")
+    p.add_argument("--out", metavar="DIR", help="directory for the figures (default BAG_report beside the bag)")
+    p.add_argument(
+        "--threshold",
+        type=finite_float,
+        default=DEFAULT_THRESHOLD,
+        help=f"error-norm bound of the settling time (default {DEFAULT_THRESHOLD:g})",
+    )
+    p.add_argument("--no-figures", action="store_true", help="numbers only")
+    p = verbs.add_parser("play", parents=[common], help="republish the messages at the recorded timing")
+    p.add_argument("--rate", type=finite_float, default=1.0, help="speed factor (default 1)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics")
+    p.add_argument(
+        "--wait-for", nargs="+", default=[], metavar="TOPIC", help="start once these topics have a subscriber"
+    )
+    p.add_argument("--wait-timeout", type=finite_float, default=30.0, help="for --wait-for, s (default 30)")
+    p = verbs.add_parser("export", parents=[common], help="one CSV per topic")
+    p.add_argument("--out", metavar="DIR", help="directory for the CSV files (default BAG_csv beside the bag)")
+    p = verbs.add_parser("recover", parents=[common], help="salvage the complete chunks of a killed recording")
+    p.add_argument("--out", metavar="DIR", help="the new bag (default BAG-recovered beside it)")
+    return parser
+
+
+def _beside(bag: str, suffix: str) -> Path:
+    path = Path(bag).resolve()
+    return path.with_name(path.name + suffix)
+
+
+def _execute(options: Any) -> tuple[dict[str, Any], str]:
+    if options.verb == "recover":
+        result = recover(options.bag, options.out)
+        data = {
+            "source": str(result.source),
+            "output": str(result.output),
+            "kept": result.kept,
+            "total": result.total,
+            "problem": result.problem or None,
+        }
+        return data, format_recover(data)
+    bag = open_bag(options.bag)
+    if bag.damaged:
+        print(f"{PROG}: warning: {bag.damaged}; using the {bag.message_count} readable messages", file=sys.stderr)
+    if options.verb == "info":
+        data = info(bag)
+        return data, format_info(data)
+    if options.verb == "report":
+        out = None if options.no_figures else Path(options.out) if options.out else _beside(options.bag, "_report")
+        data = report(bag, threshold=options.threshold, out_dir=out)
+        return data, format_report(data)
+    if options.verb == "export":
+        data = export(bag, Path(options.out) if options.out else _beside(options.bag, "_csv"))
+        return data, format_export(data)
+    from colpitts_analysis.play import play  # rclpy only for this verb
+
+    data = play(
+        bag, rate=options.rate, topics=options.topics, wait_for=options.wait_for, wait_timeout=options.wait_timeout
+    )
+    return data, format_play(data)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    def _main(argv: Sequence[str] | None) -> int:
+        options = build_parser().parse_args(argv)
+        data, text = _execute(options)
+        print(json.dumps(data) if options.json else text)
+        return 0
+
+    return run(
+        _main, argv, prog=PROG, expected=(BagError, MetadataError, RecoverError, BagWriterError, ValueError, OSError)
+    )

@@ -1,0 +1,138 @@
+"""The analysis verbs as functions: ``info``, ``report``, ``export`` return plain dicts (JSON-ready).
+
+Each works on an opened ``Bag``; on a damaged bag it uses the readable part
+and puts the reason in ``damaged``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
+
+from colpitts_analysis import metrics
+from colpitts_analysis.bag import Bag, BagError
+from colpitts_analysis.figures import write_figures
+from colpitts_analysis.run import Run, extract_run, gain_events
+
+
+def _run_facts(run: Run) -> dict[str, Any]:
+    k_on = run.enable_step
+    return {
+        "first_step": int(run.steps[0]),
+        "steps": run.n_steps,
+        "dt": run.dt,
+        "enable_step": k_on,
+        "enable_t": None if k_on is None else k_on * run.dt,
+        "gain_changes": run.gain_changes(),
+        "notes": run.notes,
+    }
+
+
+def info(bag: Bag) -> dict[str, Any]:
+    """Topics, types, counts, duration, rates, and (for a synchronisation run) steps, enable step, gains."""
+    duration_s = bag.duration_ns * 1e-9
+    topics = [
+        {
+            "name": t.name,
+            "type": t.type,
+            "count": t.count,
+            "rate_hz": (t.count - 1) / duration_s if duration_s > 0 and t.count > 1 else None,
+        }
+        for t in bag.topics.values()
+    ]
+    run = None
+    if all(bag.topics.get(t) and bag.topics[t].count for t in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC)):
+        run = _run_facts(extract_run(bag))
+    return {
+        "bag": str(bag.path),
+        "storage": bag.metadata.storage_identifier,
+        "file": bag.mcap_path.name,
+        "size_bytes": bag.mcap_path.stat().st_size,
+        "damaged": bag.damaged or None,
+        "ros_distro": bag.metadata.ros_distro,
+        "start_ns": bag.start_ns,
+        "duration_s": duration_s,
+        "message_count": bag.message_count,
+        "topics": topics,
+        "run": run,
+        "parameter_events": [asdict(e) for e in gain_events(bag)],
+    }
+
+
+def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: Path | None = None) -> dict[str, Any]:
+    """The paper's figures of merit for the run of ``bag``, and its PNG figures in ``out_dir`` (if given)."""
+    if not threshold > 0:
+        raise ValueError(f"--threshold must be > 0, got {threshold}")
+    run = extract_run(bag)
+    settle = metrics.settling_time(run, threshold)
+    k_on = run.enable_step
+    result = {
+        "bag": str(bag.path),
+        "damaged": bag.damaged or None,
+        **_run_facts(run),
+        "tss_after_enable": metrics.tss_after_enable(run),
+        "threshold": threshold,
+        "settling_time_s": settle,
+        "settling_after_enable_s": None if settle is None or k_on is None else settle - k_on * run.dt,
+        "peak_error_after_enable": metrics.peak_error(run),
+        "final_error_norm": float(metrics.error_norms(run)[-1]),
+        "offline": metrics.offline_twin(run),
+        "parameter_events": [asdict(e) for e in run.gain_events],
+        "figures": [str(p) for p in write_figures(run, out_dir)] if out_dir is not None else [],
+    }
+    return result
+
+
+def _plain(value: Any) -> Any:
+    slots = getattr(type(value), "__slots__", None)
+    if slots:
+        return {name: _plain(getattr(value, name)) for name in slots}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, bytes):
+        return list(value)
+    return value
+
+
+def _flatten(value: Any, prefix: str, row: dict[str, Any]) -> None:
+    slots = getattr(type(value), "__slots__", None)
+    if slots:
+        for name in slots:
+            _flatten(getattr(value, name), f"{prefix}{name}.", row)
+    elif isinstance(value, (list, tuple, bytes)):
+        row[prefix[:-1]] = json.dumps(_plain(value))
+    else:
+        row[prefix[:-1]] = value
+
+
+def csv_name(topic: str) -> str:
+    """``/master/state`` -> ``master_state.csv``."""
+    return topic.strip("/").replace("/", "_") + ".csv"
+
+
+def export(bag: Bag, out_dir: Path) -> dict[str, Any]:
+    """One CSV per topic with messages: log_time_ns, publish_time_ns, then the fields (nested as a.b)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {}
+    for topic in sorted(t for t, s in bag.topics.items() if s.count):
+        path = out_dir / csv_name(topic)
+        with open(path, "w", newline="", encoding="utf-8") as stream:
+            writer = None
+            count = 0
+            for raw, message in bag.decoded(topic):
+                row: dict[str, Any] = {"log_time_ns": raw.log_time_ns, "publish_time_ns": raw.publish_time_ns}
+                _flatten(message, "", row)
+                if writer is None:
+                    writer = csv.DictWriter(stream, fieldnames=list(row))
+                    writer.writeheader()
+                writer.writerow(row)
+                count += 1
+        files[topic] = {"path": str(path), "rows": count}
+    if not files:
+        raise BagError(f"{bag.path}: no messages to export")
+    return {"bag": str(bag.path), "damaged": bag.damaged or None, "files": files}

@@ -1,0 +1,90 @@
+"""The figures of merit of a recorded run: TSS after enabling, settling time, peak error, offline twin.
+
+Pure functions of a ``Run``. The TSS is ``colpitts_core.cost.tss`` over the
+recorded states from the enable step, the very function the launcher's run
+summary uses, so both agree; the offline twin re-runs the sampled-data
+scheme with ``colpitts_core.simulate`` for the recorded schedule and gains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from colpitts_analysis.run import Run
+from colpitts_core.cost import tss
+from colpitts_core.gains import Gains
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
+
+DEFAULT_THRESHOLD = 1e-3
+
+
+def error_norms(run: Run) -> np.ndarray:
+    """|e_k| (Euclidean) per step, shape (N+1,)."""
+    return np.linalg.norm(run.error, axis=1)
+
+
+def enable_index(run: Run) -> int | None:
+    """Index into ``run.steps`` of the enable step, or None (not enabled, or outside the recorded states)."""
+    k_on = run.enable_step
+    if k_on is None or not run.steps[0] <= k_on <= run.steps[-1]:
+        return None
+    return int(k_on - run.steps[0])
+
+
+def tss_after_enable(run: Run) -> float | None:
+    """TSS of eq. (14) from the enable step to the last recorded step."""
+    i = enable_index(run)
+    if i is None or i >= run.n_steps:
+        return None
+    return tss(run.master, run.slave, dt=run.dt, start_step=i)
+
+
+def settling_time(run: Run, threshold: float = DEFAULT_THRESHOLD) -> float | None:
+    """First t after enabling from which |e| stays below ``threshold`` to the end; None if it never does."""
+    i = enable_index(run)
+    if i is None:
+        return None
+    above = np.flatnonzero(error_norms(run)[i:] >= threshold)
+    if above.size == 0:
+        return float(run.t[i])
+    first_below = i + int(above[-1]) + 1
+    return float(run.t[first_below]) if first_below <= run.n_steps else None
+
+
+def peak_error(run: Run) -> dict[str, float] | None:
+    """Largest |e| and largest |e_1|, |e_2|, |e_3| from the enable step on, with the time of the |e| peak."""
+    i = enable_index(run)
+    if i is None:
+        return None
+    norms = error_norms(run)[i:]
+    j = int(np.argmax(norms))
+    e = np.abs(run.error[i:])
+    return {
+        "norm": float(norms[j]),
+        "t": float(run.t[i + j]),
+        "e1": float(e[:, 0].max()),
+        "e2": float(e[:, 1].max()),
+        "e3": float(e[:, 2].max()),
+    }
+
+
+def offline_twin(run: Run) -> dict[str, float] | None:
+    """The offline simulator on the recorded schedule: its TSS and the largest state difference.
+
+    Only for a run recorded from step 0 with one set of gains while enabled
+    (the simulator holds the gains fixed); None otherwise.
+    """
+    i = enable_index(run)
+    if i is None or run.steps[0] != 0 or run.n_steps < 1:
+        return None
+    active = run.gains[run.enabled]
+    if len(active) == 0 or np.any(active != active[0]):
+        return None
+    k1, k2, k3 = (float(v) for v in active[0])
+    scenario = Scenario.from_steps(
+        dt=run.dt, n_steps=run.n_steps, enable_step=i, master_x0=tuple(run.master[0]), slave_x0=tuple(run.slave[0])
+    )
+    twin = simulate(scenario, Gains(k1=k1, k2=k2, k3=k3, b=scenario.params.b))
+    difference = max(float(np.max(np.abs(twin.master - run.master))), float(np.max(np.abs(twin.slave - run.slave))))
+    return {"tss_after_enable": twin.tss, "max_state_difference": difference}

@@ -1,0 +1,115 @@
+"""``play``: republish a bag's messages on their topics at the recorded timing, so live tools can watch a run.
+
+The serialized bytes go out as they were recorded (``Publisher.publish(bytes)``,
+rclpy's raw publish), /clock included, with the QoS the original publishers
+offered (reliability, durability, depth from ``offered_qos_profiles``).
+Message *i* is sent at ``(log_time_i - log_time_0) / rate`` after the start:
+the log times of a sim-time recording are sim time, so ``--rate 1`` replays
+at the run's sim speed.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from colpitts_analysis.bag import Bag, BagError
+from colpitts_recorder.message_definitions import DefinitionNotFoundError
+from colpitts_recorder.recorder_node import message_class
+
+PLAYER_NODE = "colpitts_player"
+_DEFAULT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def playback_qos(offered: list[dict[str, Any]]) -> QoSProfile:
+    """The QoS to offer when playing: the first recorded offer's policies, else reliable keep-last 1000."""
+    if not offered:
+        return _DEFAULT_QOS
+    first = offered[0]
+    try:
+        return QoSProfile(
+            history=HistoryPolicy[str(first["history"]).upper()],
+            depth=max(1, int(first["depth"])),
+            reliability=ReliabilityPolicy[str(first["reliability"]).upper()],
+            durability=DurabilityPolicy[str(first["durability"]).upper()],
+        )
+    except (KeyError, ValueError, TypeError):
+        return _DEFAULT_QOS
+
+
+class Player(Node):
+    """One publisher per topic of the bag (``topics``: a subset), each with the recorded type and QoS."""
+
+    def __init__(self, bag: Bag, topics: Sequence[str]) -> None:
+        super().__init__(PLAYER_NODE)
+        offered = {t.name: t.offered_qos_profiles for t in bag.metadata.topics}
+        self.publishers_by_topic = {}
+        for topic in topics:
+            try:
+                cls = message_class(bag.topics[topic].type)
+            except DefinitionNotFoundError as error:
+                raise BagError(f"{bag.path}: cannot play {topic}: {error}") from None
+            self.publishers_by_topic[topic] = self.create_publisher(cls, topic, playback_qos(offered.get(topic, [])))
+
+    def wait_for_subscribers(self, topics: Sequence[str], timeout: float) -> None:
+        """Block until every topic in ``topics`` has a matched subscriber; ``BagError`` after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        for topic in topics:
+            publisher = self.publishers_by_topic.get(topic)
+            if publisher is None:
+                raise BagError(f"--wait-for {topic}: the bag has no messages on it")
+            while publisher.get_subscription_count() < 1:
+                if time.monotonic() > deadline:
+                    raise BagError(f"--wait-for {topic}: no subscriber within {timeout:g} s")
+                time.sleep(0.02)
+
+
+def play(
+    bag: Bag,
+    *,
+    rate: float = 1.0,
+    topics: Sequence[str] | None = None,
+    wait_for: Sequence[str] = (),
+    wait_timeout: float = 30.0,
+    args: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Publish the messages of ``bag`` (``topics``, default all with messages); return what was sent."""
+    if not rate > 0:
+        raise ValueError(f"--rate must be > 0, got {rate}")
+    chosen = list(topics) if topics else [t for t, s in bag.topics.items() if s.count]
+    unknown = [t for t in chosen if t not in bag.topics]
+    if unknown:
+        raise BagError(f"{bag.path}: no topic {', '.join(unknown)} in the bag")
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    sent = dict.fromkeys(chosen, 0)
+    try:
+        node = Player(bag, chosen)
+        node.wait_for_subscribers(wait_for, wait_timeout)
+        start_wall, start_log = time.monotonic(), None
+        for raw in bag.messages(chosen):
+            if start_log is None:
+                start_log = raw.log_time_ns
+            delay = start_wall + (raw.log_time_ns - start_log) * 1e-9 / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            node.publishers_by_topic[raw.topic].publish(raw.data)
+            sent[raw.topic] += 1
+        for publisher in node.publishers_by_topic.values():
+            publisher.wait_for_all_acked(Duration(seconds=5))
+        elapsed = time.monotonic() - start_wall
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return {"bag": str(bag.path), "damaged": bag.damaged or None, "rate": rate, "sent": sent, "wall_time_s": elapsed}

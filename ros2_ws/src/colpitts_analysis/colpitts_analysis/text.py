@@ -1,0 +1,108 @@
+"""Human-readable text of the analysis results (the ``--json`` output is the same dicts as JSON)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def _num(value: Any, fmt: str = ".6g") -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def _damaged(data: dict[str, Any]) -> list[str]:
+    return [f"DAMAGED: {data['damaged']} (the readable part only)"] if data.get("damaged") else []
+
+
+def _run_lines(run: dict[str, Any]) -> list[str]:
+    lines = [
+        f"steps         {run['first_step']}..{run['first_step'] + run['steps']} (dt = {run['dt']:.6g} s)",
+        f"enable step   {_num(run['enable_step'], 'd')}"
+        + ("" if run["enable_t"] is None else f" (t = {run['enable_t']:.6g} s)"),
+    ]
+    lines += [
+        f"gains from step {g['step']:<8} k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, k3 = {g['k3']:.6g}"
+        for g in run["gain_changes"]
+    ]
+    lines += [f"note: {n}" for n in run["notes"]]
+    return lines
+
+
+def _events(events: list[dict[str, Any]]) -> list[str]:
+    return [
+        f"parameter {e['kind']:<7} t_log = {e['log_time_ns'] * 1e-9:.6g} s  {e['node']} {e['name']} = {e['value']}"
+        for e in events
+    ]
+
+
+def format_info(data: dict[str, Any]) -> str:
+    """``info`` as text."""
+    lines = [
+        f"bag           {data['bag']} ({data['storage']}, {data['file']}, {data['size_bytes']} bytes)",
+        *_damaged(data),
+        f"duration      {data['duration_s']:.6g} s of log time from {data['start_ns']} ns",
+        f"messages      {data['message_count']}",
+        f"{'topic':<20} {'type':<36} {'count':>8} {'rate/s':>10}",
+    ]
+    lines += [
+        f"{t['name']:<20} {t['type']:<36} {t['count']:>8} {_num(t['rate_hz'], '.1f'):>10}" for t in data["topics"]
+    ]
+    if data["run"] is not None:
+        lines += _run_lines(data["run"])
+    lines += _events(data["parameter_events"])
+    return "\n".join(lines)
+
+
+def format_report(data: dict[str, Any]) -> str:
+    """``report`` as text."""
+    peak = data["peak_error_after_enable"]
+    offline = data["offline"]
+    lines = [f"bag           {data['bag']}", *_damaged(data), *_run_lines(data)]
+    lines += [
+        f"TSS after enabling       {_num(data['tss_after_enable'], '.10g')}",
+        f"settling time (|e| < {data['threshold']:g})  "
+        + (
+            "never"
+            if data["settling_time_s"] is None
+            else f"t = {data['settling_time_s']:.6g} s ({data['settling_after_enable_s']:.6g} s after enabling)"
+        ),
+        "peak error after enabling "
+        + (
+            "-"
+            if peak is None
+            else f"|e| = {peak['norm']:.6g} at t = {peak['t']:.6g} s; "
+            f"max |e1|, |e2|, |e3| = {peak['e1']:.4g}, {peak['e2']:.4g}, {peak['e3']:.4g}"
+        ),
+        f"final |e|                {data['final_error_norm']:.6g}",
+        "offline simulator        "
+        + (
+            "- (not comparable: gains changed, or no controlled part from step 0)"
+            if offline is None
+            else f"TSS {offline['tss_after_enable']:.10g}, max state difference {offline['max_state_difference']:.3g}"
+        ),
+    ]
+    lines += _events(data["parameter_events"])
+    lines += [f"figure        {p}" for p in data["figures"]]
+    return "\n".join(lines)
+
+
+def format_export(data: dict[str, Any]) -> str:
+    """``export`` as text."""
+    lines = [f"bag           {data['bag']}", *_damaged(data)]
+    lines += [f"{topic:<20} {f['rows']:>8} rows -> {f['path']}" for topic, f in data["files"].items()]
+    return "\n".join(lines)
+
+
+def format_play(data: dict[str, Any]) -> str:
+    """``play`` as text."""
+    lines = [f"played        {data['bag']} at rate {data['rate']:g} in {data['wall_time_s']:.3g} s", *_damaged(data)]
+    lines += [f"{topic:<20} {n:>8} messages" for topic, n in data["sent"].items()]
+    return "\n".join(lines)
+
+
+def format_recover(data: dict[str, Any]) -> str:
+    """``recover`` as text."""
+    lines = [f"recovered {data['total']} messages from {data['source']} into {data['output']}"]
+    if data["problem"]:
+        lines.append(f"the source ended: {data['problem']}")
+    lines += [f"{topic:<20} {n:>8}" for topic, n in data["kept"].items()]
+    return "\n".join(lines)
