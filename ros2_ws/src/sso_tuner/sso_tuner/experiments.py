@@ -101,7 +101,7 @@ def _cells(values: dict[str, object]) -> list[str]:
     return [
         f"{float(values['k1']):.4e}",
         f"{float(values['k3']):.6f}",
-        f"{float(values['tss']):.7f}",
+        f"{float(values['tss']):.9f}",
         f"{float(values['nfev']):.0f}",
         f"{float(values['wall_s']):.2f}",
     ]

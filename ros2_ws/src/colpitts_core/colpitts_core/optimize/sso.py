@@ -29,6 +29,7 @@ Choices made here (the paper and the original leave them open):
 - The gradient is taken by finite differences of step h (``gradient.py``): central, or a second-order one-sided
   stencil next to a wall; it costs 2 D evaluations per shark and stage, all counted in nfev.
 - mu, alpha, gamma are constant over the stages.
+- A gradient component that is not finite (a probe whose cost is NaN or infinite) is taken as zero.
 
 Cost per stage: NP (2 D + 1 + K) evaluations in two calls of the objective (all probes of all sharks; all Y and Z
 points of all sharks); plus NP for the initial population.
@@ -93,6 +94,16 @@ class SSOConfig:
         return self.population * (1 + self.iterations * (2 * dim + 1 + self.local_points))
 
 
+def limit_velocity(raw: np.ndarray, previous: np.ndarray, *, gamma: float) -> np.ndarray:
+    """Eq. (10): per coordinate, the smaller in magnitude of ``raw`` and gamma times ``previous``, sign of ``raw``.
+
+    ``raw`` and ``previous`` have the same shape (NP, D). Where ``previous`` is exactly zero the limit would be
+    zero, so ``raw`` is kept unlimited there (the documented choice).
+    """
+    limited = np.sign(raw) * np.minimum(np.abs(raw), gamma * np.abs(previous))
+    return np.where(previous == 0.0, raw, limited)
+
+
 class SharkSmellSolver:
     """One SSO run; ``solve()`` performs it. Use ``shark_smell`` unless you need the solver object.
 
@@ -142,11 +153,11 @@ class SharkSmellSolver:
         for _stage in range(cfg.iterations):
             probes, stencils = probe_points(x, bounds=bounds, step=cfg.gradient_step)
             grad = gradient_from_probes(f_x, track(probes), stencils, step=cfg.gradient_step)
+            grad[~np.isfinite(grad)] = 0.0  # a non-finite cost at a probe tells no slope: no forward pull there
             r1 = rng.random((n, 1))
             r2 = rng.random((n, 1))
             raw = -cfg.mu * r1 * grad + cfg.alpha * r2 * velocity  # eq. (9), OF = -cost
-            limited = np.sign(raw) * np.minimum(np.abs(raw), cfg.gamma * np.abs(velocity))  # eq. (10)
-            velocity = np.where(velocity == 0.0, raw, limited)
+            velocity = limit_velocity(raw, velocity, gamma=cfg.gamma)  # eq. (10)
             y, velocity = bounds.move(x, velocity)  # eq. (11), Delta T = 1
             r3 = rng.uniform(-1.0, 1.0, (n, k, 1))
             z = bounds.clip(y[:, None, :] * (1.0 + r3))  # eq. (12)
