@@ -11,10 +11,12 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import rclpy
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -28,7 +30,13 @@ from colpitts_graph.params import (
 )
 from colpitts_graph.topics import CONTROLLER_NODE
 from param_target_node import DESCRIPTIONS, INITIAL_GAINS, RANGES
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from backstepping_controller.controller_node import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS
@@ -226,6 +234,40 @@ def test_api_describe_returns_the_declared_descriptors(client: Node, target: str
         assert descriptor.description == DESCRIPTIONS[descriptor.name]
         [fp_range] = descriptor.floating_point_range
         assert (fp_range.from_value, fp_range.to_value) == RANGES[descriptor.name]
+
+
+def test_api_request_left_unanswered_is_sent_again(client: Node) -> None:
+    # A server that answers the first request only when the test lets it (as if that response were lost) and every
+    # later one at once: the answer the client gets must be to a request sent after the first.
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    server = rclpy.create_node("unanswered_once", context=context, start_parameter_services=False)
+    release = threading.Event()
+    requests = []
+
+    def on_get(request: GetParameters.Request, response: GetParameters.Response) -> GetParameters.Response:
+        requests.append(request)
+        count = len(requests)
+        if count == 1:
+            release.wait(timeout=2 * TIMEOUT_S)
+        response.values = [ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=count)]
+        return response
+
+    server.create_service(GetParameters, "~/get_parameters", on_get, callback_group=ReentrantCallbackGroup())
+    executor = MultiThreadedExecutor(num_threads=2, context=context)
+    executor.add_node(server)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        answer = get_parameters(client, target="unanswered_once", names=["k"], timeout_s=TIMEOUT_S)
+    finally:
+        release.set()
+        executor.shutdown()
+        spinner.join(timeout=TIMEOUT_S)
+        server.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert answer["k"] >= 2
+    assert len(requests) >= 2
 
 
 # --- a node that is not there, and bad usage ----------------------------------------------------------------------

@@ -1,9 +1,10 @@
 """Client side of the standard ROS 2 parameter services of a remote node.
 
 Keyword-only functions over an rclpy ``Node``, modelled on ros2cli's ``ros2param.api``. Each call creates a client
-on ``/<target>/<service>`` (``rcl_interfaces/srv``), waits until the server is matched, sends one request, spins the
-node until the response arrives or the deadline passes, and destroys the client. These are the services that
-``ros2 param`` uses, so the functions work against any ROS 2 node and ``ros2 param`` works against ours.
+on ``/<target>/<service>`` (``rcl_interfaces/srv``), waits until the server is matched, sends the request (again
+after each second without an answer), spins the node until the response arrives or the deadline passes, and
+destroys the client. These are the services that ``ros2 param`` uses, so the functions work against any ROS 2 node
+and ``ros2 param`` works against ours.
 
 The node must not be spinning in another executor during a call: each call spins it in a private executor. The
 usual caller takes a short-lived node from ``parameter_client_node``.
@@ -59,6 +60,11 @@ PARAMETER_SERVICES = (
 
 # Graph polling period: short against a CLI's latency budget, long against the cost of one graph query.
 _POLL_S = 0.01
+
+# A server drops its response if our response reader is not matched yet when it answers (Fast DDS waits 100 ms,
+# rclpy then only warns "failed to send response (timeout)"): a request unanswered for this long is sent again.
+# Every request here is idempotent (a repeated set sets the same values), so a duplicate does no harm.
+_RESEND_S = 1.0
 
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 
@@ -184,13 +190,16 @@ def _call(node: Node, *, target: str, service: str, srv_type: type, request: obj
         # Poll the match ourselves: Client.wait_for_service sleeps in steps of 0.25 s.
         if not _wait_until(client.service_is_ready, deadline=deadline):
             raise ParameterServiceError(f"node {name} not found: no service {service_name} within {timeout_s:g} s")
-        future = client.call_async(request)
         executor.add_node(node)
-        executor.spin_until_future_complete(future, timeout_sec=max(0.0, deadline - time.monotonic()))
-        if not future.done():
+        while True:
+            future = client.call_async(request)
+            remaining = deadline - time.monotonic()
+            executor.spin_until_future_complete(future, timeout_sec=max(0.0, min(_RESEND_S, remaining)))
+            if future.done():
+                return future.result()
             client.remove_pending_request(future)
-            raise ParameterServiceError(f"node {name}: no response from {service_name} within {timeout_s:g} s")
-        return future.result()
+            if remaining <= _RESEND_S:
+                raise ParameterServiceError(f"node {name}: no response from {service_name} within {timeout_s:g} s")
     finally:
         executor.remove_node(node)
         executor.shutdown()
