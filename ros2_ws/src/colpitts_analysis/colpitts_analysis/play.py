@@ -25,6 +25,7 @@ from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import message_class
 
 PLAYER_NODE = "colpitts_player"
+_SLEEP_GRAIN = 0.002
 _DEFAULT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1000,
@@ -34,19 +35,21 @@ _DEFAULT_QOS = QoSProfile(
 
 
 def playback_qos(offered: list[dict[str, Any]]) -> QoSProfile:
-    """The QoS to offer when playing: the first recorded offer's policies, else reliable keep-last 1000."""
+    """The QoS to offer when playing: the first recorded offer's reliability and durability, keep-last 1000.
+
+    History and depth are not part of an offer seen through discovery (recorded as
+    ``unknown``, 0), and do not affect compatibility; the depth is the graph's.
+    """
     if not offered:
         return _DEFAULT_QOS
-    first = offered[0]
     try:
-        return QoSProfile(
-            history=HistoryPolicy[str(first["history"]).upper()],
-            depth=max(1, int(first["depth"])),
-            reliability=ReliabilityPolicy[str(first["reliability"]).upper()],
-            durability=DurabilityPolicy[str(first["durability"]).upper()],
-        )
-    except (KeyError, ValueError, TypeError):
+        reliability = ReliabilityPolicy[str(offered[0]["reliability"]).upper()]
+        durability = DurabilityPolicy[str(offered[0]["durability"]).upper()]
+    except (KeyError, TypeError):
         return _DEFAULT_QOS
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=_DEFAULT_QOS.depth, reliability=reliability, durability=durability
+    )
 
 
 class Player(Node):
@@ -102,7 +105,7 @@ def play(
             if start_log is None:
                 start_log = raw.log_time_ns
             delay = start_wall + (raw.log_time_ns - start_log) * 1e-9 / rate - time.monotonic()
-            if delay > 0:
+            if delay > _SLEEP_GRAIN:  # sleeping for less overshoots by more than it waits
                 time.sleep(delay)
             node.publishers_by_topic[raw.topic].publish(raw.data)
             sent[raw.topic] += 1

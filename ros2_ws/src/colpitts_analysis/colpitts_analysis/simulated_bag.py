@@ -1,0 +1,82 @@
+"""Write an offline run (``colpitts_core.simulate`` trajectory) as a bag with the graph's topics and types.
+
+The bag looks like a recording of the node graph for the same schedule:
+/clock, /master/state, /slave/state and /controller/u per step, log time =
+sim time t_k. It lets the analysis verbs be used (and checked) on the
+offline simulator's output, and gives the benchmarks a realistic message mix.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from colpitts_graph.topics import (
+    CLOCK_QOS,
+    CLOCK_TOPIC,
+    CLOCK_TYPE,
+    CONTROL_INPUT_TYPE,
+    CONTROL_TOPIC,
+    MASTER_STATE_TOPIC,
+    OSCILLATOR_STATE_TYPE,
+    RING_QOS,
+    SLAVE_STATE_TOPIC,
+)
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from colpitts_core.simulate import Trajectory
+from colpitts_msgs.msg import ControlInput, OscillatorState
+from colpitts_recorder.bag_writer import BagWriter, WriterOptions
+from colpitts_recorder.message_definitions import message_definition
+from colpitts_recorder.metadata import BagMetadata, qos_dict
+
+_NS = 1_000_000_000
+
+
+def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> None:
+    stamp = msg.clock if isinstance(msg, Clock) else msg.header.stamp
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, _NS)
+
+
+def write_trajectory_bag(
+    bag_dir: Path | str, trajectory: Trajectory, *, options: WriterOptions | None = None, last_step: int | None = None
+) -> BagMetadata:
+    """Write steps 0..``last_step`` (default all) of ``trajectory`` as a bag; return its metadata."""
+    scenario, gains = trajectory.scenario, trajectory.gains
+    n = scenario.n_steps if last_step is None else last_step
+    topics = {
+        CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
+        MASTER_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
+        SLAVE_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
+        CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
+    }
+    with BagWriter(bag_dir, options) as writer:
+        for topic, (type_name, qos) in topics.items():
+            writer.add_topic(topic, message_definition(type_name), offered_qos_profiles=[qos_dict(qos)])
+        for k in range(n + 1):
+            t_ns = round(k * scenario.dt * _NS)
+            clock = Clock()
+            _stamp(clock, t_ns)
+            writer.write(CLOCK_TOPIC, serialize_message(clock), log_time_ns=t_ns, publish_time_ns=t_ns)
+            for topic, states, frame in (
+                (MASTER_STATE_TOPIC, trajectory.master, "master"),
+                (SLAVE_STATE_TOPIC, trajectory.slave, "slave"),
+            ):
+                msg = OscillatorState(step=k, t=k * scenario.dt, x=states[k, 0], y=states[k, 1], z=states[k, 2])
+                msg.header.frame_id = frame
+                _stamp(msg, t_ns)
+                writer.write(topic, serialize_message(msg), log_time_ns=t_ns, publish_time_ns=t_ns)
+            if k < scenario.n_steps:
+                control = ControlInput(
+                    step=k,
+                    t=k * scenario.dt,
+                    u=float(trajectory.u[k]),
+                    enabled=k >= scenario.enable_step,
+                    k1=gains.k1,
+                    k2=gains.k2,
+                    k3=gains.k3,
+                )
+                control.header.frame_id = "controller"
+                _stamp(control, t_ns)
+                writer.write(CONTROL_TOPIC, serialize_message(control), log_time_ns=t_ns, publish_time_ns=t_ns)
+    return writer.metadata
