@@ -1,0 +1,114 @@
+"""Analysis of a bag of a known run: report numbers against the core, figures, export, info, CLI output."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from colpitts_analysis.bag import open_bag
+from colpitts_analysis.cli import main
+from colpitts_analysis.commands import export, info, report
+from colpitts_analysis.run import extract_run
+from colpitts_analysis.simulated_bag import write_trajectory_bag
+from colpitts_core.cost import tss
+from colpitts_core.gains import Gains
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
+
+SCENARIO = Scenario(dt=1e-3, t_final=4.0, enable_at=1.0)
+GAINS = Gains(k1=1.4077e-07, k3=2.4982)
+
+
+@pytest.fixture(scope="module")
+def trajectory():
+    return simulate(SCENARIO, GAINS)
+
+
+@pytest.fixture(scope="module")
+def bag_dir(tmp_path_factory, trajectory):
+    path = tmp_path_factory.mktemp("bags") / "sim"
+    write_trajectory_bag(path, trajectory)
+    return path
+
+
+def test_run_is_the_trajectory(bag_dir, trajectory):
+    run = extract_run(open_bag(bag_dir))
+    assert run.n_steps == SCENARIO.n_steps
+    assert run.dt == pytest.approx(SCENARIO.dt, rel=1e-12)
+    assert run.enable_step == SCENARIO.enable_step
+    np.testing.assert_array_equal(run.master, trajectory.master)
+    np.testing.assert_array_equal(run.slave, trajectory.slave)
+    np.testing.assert_array_equal(run.u, trajectory.u)
+    assert run.gain_changes() == [{"step": 0, "k1": GAINS.k1, "k2": 0.0, "k3": GAINS.k3}]
+
+
+def test_report_numbers(bag_dir, trajectory, tmp_path):
+    norms = np.linalg.norm(trajectory.error, axis=1)
+    threshold = 2 * norms[-200:].max()  # reached well before the end of this short run
+    result = report(open_bag(bag_dir), threshold=threshold, out_dir=tmp_path / "fig")
+    assert result["tss_after_enable"] == pytest.approx(trajectory.tss, rel=1e-12)
+    assert result["offline"]["tss_after_enable"] == pytest.approx(trajectory.tss, rel=1e-12)
+    assert result["offline"]["max_state_difference"] == 0.0
+    k_on = SCENARIO.enable_step
+    above = np.flatnonzero(norms[k_on:] >= threshold)
+    expected_settle = (k_on + above[-1] + 1) * SCENARIO.dt
+    assert result["settling_time_s"] == pytest.approx(expected_settle)
+    settled = round(result["settling_time_s"] / SCENARIO.dt)
+    assert k_on < settled < SCENARIO.n_steps
+    assert np.all(norms[settled:] < threshold) and norms[settled - 1] >= threshold
+    assert result["peak_error_after_enable"]["norm"] == pytest.approx(norms[k_on:].max())
+    assert result["peak_error_after_enable"]["e3"] == pytest.approx(np.abs(trajectory.error[k_on:, 2]).max())
+    for path in result["figures"]:
+        with open(path, "rb") as stream:
+            assert stream.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert len(result["figures"]) == 3
+
+
+def test_settling_never_reached_is_none(bag_dir):
+    assert report(open_bag(bag_dir), threshold=1e-12)["settling_time_s"] is None
+
+
+def test_report_on_a_prefix_uses_the_recorded_steps(tmp_path, trajectory):
+    write_trajectory_bag(tmp_path / "short", trajectory, last_step=2500)
+    result = report(open_bag(tmp_path / "short"))
+    assert result["steps"] == 2500
+    assert result["tss_after_enable"] == pytest.approx(
+        tss(trajectory.master[:2501], trajectory.slave[:2501], dt=SCENARIO.dt, start_step=SCENARIO.enable_step)
+    )
+
+
+def test_info_counts_rates_and_schedule(bag_dir):
+    data = info(open_bag(bag_dir))
+    counts = {t["name"]: t["count"] for t in data["topics"]}
+    n = SCENARIO.n_steps
+    assert counts == {"/clock": n + 1, "/master/state": n + 1, "/slave/state": n + 1, "/controller/u": n}
+    assert data["message_count"] == 4 * n + 3
+    assert data["duration_s"] == pytest.approx(SCENARIO.t_final)
+    rates = {t["name"]: t["rate_hz"] for t in data["topics"]}
+    assert rates["/master/state"] == pytest.approx(1000.0)
+    assert data["run"]["enable_step"] == SCENARIO.enable_step
+    assert data["damaged"] is None
+
+
+def test_export_writes_one_csv_per_topic(bag_dir, tmp_path, trajectory):
+    result = export(open_bag(bag_dir), tmp_path / "csv")
+    assert set(result["files"]) == {"/clock", "/master/state", "/slave/state", "/controller/u"}
+    with open(result["files"]["/slave/state"]["path"], newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert len(rows) == SCENARIO.n_steps + 1
+    assert float(rows[1234]["x"]) == trajectory.slave[1234, 0]
+    assert rows[10]["header.frame_id"] == "slave"
+    assert int(rows[10]["log_time_ns"]) == 10 * 10**6
+
+
+def test_cli_report_json_and_text(bag_dir, tmp_path, capsys, trajectory):
+    assert main(["report", str(bag_dir), "--json", "--out", str(tmp_path / "figs")]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["tss_after_enable"] == pytest.approx(trajectory.tss, rel=1e-12)
+    assert (tmp_path / "figs" / "errors.png").is_file()
+    assert main(["info", str(bag_dir)]) == 0
+    text = capsys.readouterr().out
+    assert "/master/state" in text and "enable step   1000" in text
