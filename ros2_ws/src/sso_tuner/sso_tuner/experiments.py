@@ -137,9 +137,9 @@ def write_outputs(out_dir: Path, records: Sequence[dict[str, object]]) -> dict[s
         writer.writerow(["algorithm", "row", "seed", *COLUMNS])
         for algorithm, stats in summary.items():
             for r in (r for r in records if r["algorithm"] == algorithm):
-                writer.writerow([algorithm, r["run"], r["seed"], *(repr(float(r[c])) for c in COLUMNS)])
+                writer.writerow([algorithm, r["run"], r["seed"], *(r[c] for c in COLUMNS)])
             for name in STATISTICS:
-                writer.writerow([algorithm, name, "", *(repr(stats[name][c]) for c in COLUMNS)])
+                writer.writerow([algorithm, name, "", *(stats[name][c] for c in COLUMNS)])
     paths["results.json"].write_text(json.dumps({"runs": list(records), "summary": summary}, indent=1) + "\n")
     plot_convergence(records, paths["convergence.png"])
     return paths
