@@ -1,0 +1,143 @@
+"""Bad input to the analysis command: one line on stderr, exit status 2, never a traceback; damaged bags readable."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+import yaml
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from colpitts_analysis.simulated_bag import write_trajectory_bag
+from colpitts_core.gains import Gains
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
+from colpitts_recorder.bag_writer import BagWriter, WriterOptions
+from colpitts_recorder.message_definitions import MessageDefinition, message_definition
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory):
+    path = tmp_path_factory.mktemp("good") / "run"
+    trajectory = simulate(Scenario(dt=1e-3, t_final=1.0, enable_at=0.2), Gains(k1=0.0, k3=2.5))
+    write_trajectory_bag(path, trajectory, options=WriterOptions(chunk_size=4096))
+    return path
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "colpitts_analysis", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+
+
+def _one_line_error(result, *fragments):
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0]
+
+
+def _copy(good, tmp_path, name="bag"):
+    target = tmp_path / name
+    shutil.copytree(good, target)
+    (target / "run_0.mcap").rename(target / f"{name}_0.mcap")
+    text = (target / "metadata.yaml").read_text().replace("run_0.mcap", f"{name}_0.mcap")
+    (target / "metadata.yaml").write_text(text)
+    return target
+
+
+def test_missing_file_and_empty_directory(tmp_path):
+    _one_line_error(_cli("info", tmp_path / "nope"), "no such bag")
+    (tmp_path / "plain.txt").write_text("x")
+    _one_line_error(_cli("report", tmp_path / "plain.txt"), "not a bag directory")
+    (tmp_path / "empty").mkdir()
+    _one_line_error(_cli("info", tmp_path / "empty"), "empty directory")
+
+
+def test_not_a_bag_directory(tmp_path):
+    (tmp_path / "notes.md").write_text("hello")
+    _one_line_error(_cli("export", tmp_path), "no metadata.yaml")
+
+
+def test_missing_metadata_points_to_recover(good, tmp_path):
+    bag = _copy(good, tmp_path)
+    (bag / "metadata.yaml").unlink()
+    _one_line_error(_cli("report", bag), "recover")
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        (": : [", "not valid YAML"),
+        ("rosbag2_bagfile_information: {version: 9}", "storage_identifier"),
+        ("just a string", "rosbag2_bagfile_information"),
+    ],
+)
+def test_broken_metadata(good, tmp_path, text, fragment):
+    bag = _copy(good, tmp_path)
+    (bag / "metadata.yaml").write_text(text)
+    _one_line_error(_cli("info", bag), fragment)
+
+
+def test_inconsistent_metadata(good, tmp_path):
+    bag = _copy(good, tmp_path)
+    document = yaml.safe_load((bag / "metadata.yaml").read_text())
+    document["rosbag2_bagfile_information"]["topics_with_message_count"][1]["message_count"] += 5
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(document))
+    _one_line_error(_cli("info", bag), "inconsistent metadata.yaml", "/master/state")
+
+
+def test_metadata_naming_a_missing_file(good, tmp_path):
+    bag = _copy(good, tmp_path)
+    (bag / "bag_0.mcap").unlink()
+    _one_line_error(_cli("report", bag), "does not exist")
+
+
+def test_not_an_mcap(good, tmp_path):
+    bag = _copy(good, tmp_path)
+    (bag / "bag_0.mcap").write_bytes(b"PK\x03\x04 surely not mcap")
+    _one_line_error(_cli("report", bag), "not an MCAP file")
+
+
+def test_truncated_mcap_is_reported_on_its_readable_part(good, tmp_path):
+    bag = _copy(good, tmp_path)
+    data = (bag / "bag_0.mcap").read_bytes()
+    (bag / "bag_0.mcap").write_bytes(data[: len(data) // 2])
+    result = _cli("report", bag, "--no-figures", "--json")
+    assert result.returncode == 0, result.stderr
+    assert "warning" in result.stderr and "damaged" in result.stderr
+    report = json.loads(result.stdout)
+    assert report["damaged"]
+    assert 100 < report["steps"] < 1000  # a part of the 1000 steps
+    assert report["tss_after_enable"] > 0
+    text = _cli("info", bag)
+    assert text.returncode == 0 and "DAMAGED" in text.stdout
+
+
+def test_unknown_message_type(tmp_path):
+    with BagWriter(tmp_path / "odd") as writer:
+        writer.add_topic("/master/state", message_definition("std_msgs/msg/String"), offered_qos_profiles=[])
+        writer.add_topic("/slave/state", MessageDefinition("acme_msgs/msg/Thing", "", "", ""), offered_qos_profiles=[])
+        writer.write("/master/state", serialize_message(String(data="x")), log_time_ns=0, publish_time_ns=0)
+        writer.write("/slave/state", b"\x00\x01\x00\x00", log_time_ns=0, publish_time_ns=0)
+    _one_line_error(_cli("report", tmp_path / "odd"), "/master/state", "expected colpitts_msgs/msg/OscillatorState")
+    _one_line_error(_cli("export", tmp_path / "odd", "--out", tmp_path / "csv"), "unknown message type")
+    _one_line_error(_cli("play", tmp_path / "odd", "--topics", "/slave/state"), "cannot play", "acme_msgs")
+
+
+def test_bad_options(good):
+    _one_line_error(_cli("report", good, "--threshold", "-1"), "threshold")
+    _one_line_error(_cli("report", good, "--threshold", "nan"), "finite")
+    _one_line_error(_cli("frobnicate", good), "invalid choice")
+    _one_line_error(_cli("play", good, "--rate", "0"), "rate")
+    _one_line_error(_cli("play", good, "--topics", "/nope"), "no topic /nope")
