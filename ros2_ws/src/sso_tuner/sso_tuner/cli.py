@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from colpitts_core.batch import BatchEvaluator, evaluate_tss
 from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, positive_int, run
@@ -22,6 +23,9 @@ from colpitts_core.gains import Gains
 from colpitts_core.optimize import InvalidBoundsError, gain_bounds
 from colpitts_core.optimize.bounds import DEFAULT_K1_BOUNDS, DEFAULT_K3_BOUNDS
 from colpitts_core.scenario import InvalidScenarioError, Scenario
+from colpitts_graph.params import ParameterServiceError, absolute_node_name, parameter_client_node
+from sso_tuner.experiments import format_table, run_experiments, summarise, write_outputs
+from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
 
 PROG = "sso_tuner"
@@ -159,9 +163,6 @@ def tune_command(args) -> int:
 
 def checked_target(text: str) -> str:
     """The fully qualified node name of ``--target``, checked before any work is done."""
-    # ROS is imported only when pushing: tune and experiments run without a ROS graph.
-    from colpitts_graph.params import absolute_node_name
-
     try:
         return absolute_node_name(text)
     except ValueError as error:
@@ -170,10 +171,6 @@ def checked_target(text: str) -> str:
 
 def push_to(target: str, *, k1: float, k3: float, timeout_s: float) -> str | None:
     """Push the gains from a short-lived client node; None on success, else the one-line reason."""
-    from colpitts_graph.params import ParameterServiceError, parameter_client_node
-
-    from sso_tuner.push import push_gains
-
     try:
         with parameter_client_node() as node:
             push_gains(node, target=target, k1=k1, k3=k3, timeout_s=timeout_s)
@@ -183,10 +180,6 @@ def push_to(target: str, *, k1: float, k3: float, timeout_s: float) -> str | Non
 
 
 def experiments_command(args) -> int:
-    from tqdm import tqdm
-
-    from sso_tuner.experiments import format_table, run_experiments, summarise, write_outputs
-
     setup = setup_from(args, algorithm="sso")
     evaluator = BatchEvaluator(setup.scenario)
     total = args.runs * args.iterations * len(ALGORITHMS)
@@ -218,9 +211,7 @@ def build_parser() -> ArgumentParser:
         action="store_true",
         help="set k1 and k3 on the running controller in one SetParametersAtomically call",
     )
-    p.add_argument(
-        "--target", default="/backstepping_controller", help="node to push to (default /backstepping_controller)"
-    )
+    p.add_argument("--target", default=DEFAULT_TARGET, help=f"node to push to (default {DEFAULT_TARGET})")
     p.add_argument(
         "--timeout",
         type=positive_finite,

@@ -39,16 +39,3 @@ class OptimizeResult:
     history_nfev: np.ndarray
     wall_s: float
     message: str
-
-    def to_dict(self) -> dict[str, object]:
-        """The result as plain JSON-serialisable Python values."""
-        return {
-            "x": [float(v) for v in self.x],
-            "fun": float(self.fun),
-            "nfev": int(self.nfev),
-            "nit": int(self.nit),
-            "history": [float(v) for v in self.history],
-            "history_nfev": [int(v) for v in self.history_nfev],
-            "wall_s": float(self.wall_s),
-            "message": self.message,
-        }
