@@ -14,9 +14,10 @@ import sys
 from collections.abc import Iterator
 
 import pytest
+from rclpy.node import Node
+
 from colpitts_graph.params import get_parameters, parameter_client_node, wait_for_node_parameters
 from colpitts_graph.topics import CONTROLLER_NODE
-from rclpy.node import Node
 
 pytestmark = pytest.mark.ros
 
@@ -135,3 +136,13 @@ def test_tuner_node_tunes_once_pushes_and_exits(client, controller):
 def test_tuner_node_bad_parameter_is_one_line_and_exit_2(parameter, word):
     done = run("-m", "sso_tuner.tuner_node", "--ros-args", "-p", parameter)
     assert done.returncode == 2 and word in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_ros2_run_executable_runs_the_node():
+    from ament_index_python.packages import get_package_prefix
+
+    executable = f"{get_package_prefix('sso_tuner')}/lib/sso_tuner/tuner"
+    args = ["--ros-args", "-p", "population:=4", "-p", "iterations:=1", "-p", "t_final:=1.0", "-p", "algorithm:=pso"]
+    done = subprocess.run([executable, *args], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stderr.split("result: ", 1)[1].splitlines()[0])["algorithm"] == "pso"

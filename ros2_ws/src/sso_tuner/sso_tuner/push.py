@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from rclpy.node import Node
+
 from colpitts_graph.params import set_parameters_atomically, wait_for_node_parameters
 from colpitts_graph.topics import CONTROLLER_NODE
-from rclpy.node import Node
 
 DEFAULT_TARGET = f"/{CONTROLLER_NODE}"
 

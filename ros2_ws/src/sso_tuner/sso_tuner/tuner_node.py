@@ -13,13 +13,13 @@ import json
 import sys
 
 import rclpy
-from colpitts_graph.params import ParameterServiceError, absolute_node_name
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from colpitts_core.scenario import Scenario
+from colpitts_graph.params import ParameterServiceError, absolute_node_name
 from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
 
