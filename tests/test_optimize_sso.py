@@ -57,3 +57,32 @@ def test_the_gradient_drives_the_sharks_downhill():
         lambda p: 2.0 * p[:, 0] + p[:, 1], [(0.0, 1.0), (0.0, 1.0)], config=SSOConfig(population=4, iterations=5), rng=0
     )
     np.testing.assert_array_equal(result.x, [0.0, 0.0])
+
+
+def test_stages_follow_eqs_11_to_13_in_the_evaluated_points():
+    calls = []
+
+    def recorder(p):
+        calls.append(np.array(p))
+        return np.sum((p - 3.0) ** 2, axis=1)
+
+    n, k, stages = 5, 2, 3
+    shark_smell(
+        recorder, [(0.5, 10.0), (0.5, 10.0)], config=SSOConfig(population=n, iterations=stages, local_points=k), rng=0
+    )
+    assert [len(c) for c in calls] == [n] + [4 * n, (1 + k) * n] * stages
+    x = calls[0]
+    for stage in range(stages):
+        probes = calls[1 + 2 * stage].reshape(n, 2, 2, 2)  # shark, coordinate probed, probe, point
+        # The probes of one coordinate keep the other at the shark's position X.
+        np.testing.assert_array_equal(np.column_stack([probes[:, 1, 0, 0], probes[:, 0, 0, 1]]), x)
+        candidates = calls[2 + 2 * stage].reshape(n, 1 + k, 2)
+        y, z = candidates[:, 0], candidates[:, 1:]
+        # Eq. (12): an unclipped Z = (1 + R3) Y lies on the ray through Y, with 1 + R3 in [0, 2).
+        inside = np.all((z > 0.5) & (z < 10.0), axis=2)
+        ratio = z[..., 0] / y[:, None, 0]
+        np.testing.assert_allclose((z[..., 1] / y[:, None, 1])[inside], ratio[inside], rtol=1e-12)
+        assert np.all((ratio[inside] >= 0.0) & (ratio[inside] < 2.0))
+        # Eq. (13): the next X is the lowest of Y and its Z points.
+        values = np.sum((candidates - 3.0) ** 2, axis=2)
+        x = candidates[np.arange(n), np.argmin(values, axis=1)]
