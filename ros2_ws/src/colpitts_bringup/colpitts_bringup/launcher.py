@@ -20,8 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
-from colpitts_graph.topics import CONTROLLER_NODE, DEFAULT_WINDOW, MASTER_NODE, RECORDER_NODE, SLAVE_NODE
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
@@ -30,6 +28,8 @@ from colpitts_bringup.summary import format_text, save_states, summarize
 from colpitts_bringup.supervisor import SupervisorNode
 from colpitts_core.cli_support import ArgumentParser, finite_float, run
 from colpitts_core.scenario import Scenario
+from colpitts_graph.spinner import Spinner
+from colpitts_graph.topics import CONTROLLER_NODE, DEFAULT_WINDOW, MASTER_NODE, RECORDER_NODE, SLAVE_NODE
 
 PROG = "colpitts_bringup"
 CONNECT_TIMEOUT_S = 60.0
@@ -102,8 +102,7 @@ class Run:
 
     def __init__(self, config: RunConfig, node: SupervisorNode, processes: list[NodeProcess]) -> None:
         self.config, self.node, self.processes = config, node, processes
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(node)
+        self.spinner = Spinner(node)
         self.enable_message: str | None = None
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
@@ -117,7 +116,7 @@ class Run:
                 if now > deadline:
                     raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
                 next_poll = now + DEATH_POLL_S
-            self.executor.spin_once(timeout_sec=DEATH_POLL_S)
+            self.spinner.spin_once(DEATH_POLL_S)
         return result
 
     def check_alive(self) -> None:
@@ -166,7 +165,7 @@ class Run:
         self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
         progress_step, progress_at, next_poll = -1, time.monotonic(), 0.0
         while not node.complete():
-            self.executor.spin_once(timeout_sec=DEATH_POLL_S)
+            self.spinner.spin_once(DEATH_POLL_S)
             if not enable_requested and node.slave_step >= enable_step:
                 enable_requested = True
                 self.request_enable()
@@ -211,8 +210,8 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
     ring = [p for p in processes if p.name != RECORDER_NODE]
     recorder = [p for p in processes if p.name == RECORDER_NODE]
     status, summary, error = 0, None, None
+    run = Run(config, node, processes)
     try:
-        run = Run(config, node, processes)
         stats = run.execute()
         record = node.record()
         if save_path is not None:
@@ -227,6 +226,7 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
     finally:
         stopped = stop(ring)
         stopped.update(stop(recorder, grace_s=30.0))
+        run.spinner.close()
         node.destroy_node()
         rclpy.try_shutdown()
     if status == 0:

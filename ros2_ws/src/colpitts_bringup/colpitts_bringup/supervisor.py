@@ -8,6 +8,10 @@ holds the clients of the start, enable and stats services.
 from __future__ import annotations
 
 import numpy as np
+from rclpy.node import Node
+from std_srvs.srv import SetBool, Trigger
+
+from colpitts_bringup.summary import RunRecord
 from colpitts_graph.topics import (
     CLOCK_TOPIC,
     CONTROL_TOPIC,
@@ -24,10 +28,6 @@ from colpitts_graph.topics import (
     SLAVE_STATE_TOPIC,
     SUPERVISOR_NODE,
 )
-from rclpy.node import Node
-from std_srvs.srv import SetBool, Trigger
-
-from colpitts_bringup.summary import RunRecord
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 MASTER_STATS_SERVICE = f"/{MASTER_NODE}/stats"

@@ -16,6 +16,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from colpitts_graph.spinner import Spinner
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
@@ -46,6 +47,9 @@ def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[fl
 def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
     """The ``main`` of a ring node: init, construct, spin until Ctrl-C, shutdown or a fault; the exit status.
 
+    The node is spun by a ``Spinner``; a node with ``next_deadline()`` and ``on_deadline()`` methods
+    is woken at those times (the master's pacing).
+
     A bad parameter (range, type, an inadmissible value) is one line on stderr and exit status 2.
     """
     rclpy.init(args=args)
@@ -55,15 +59,19 @@ def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
         print(f"{sys.argv[0]}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return BAD_PARAMETER_EXIT_STATUS
+    spinner = Spinner(
+        node, deadline=getattr(node, "next_deadline", None), on_deadline=getattr(node, "on_deadline", None)
+    )
     status = 0
     try:
-        rclpy.spin(node)
+        spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NonFiniteError as error:
         node.get_logger().error(str(error))
         status = FAULT_EXIT_STATUS
     finally:
+        spinner.close()
         node.destroy_node()
         rclpy.try_shutdown()
     return status

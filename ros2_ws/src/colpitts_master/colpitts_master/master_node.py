@@ -15,6 +15,13 @@ import json
 import time
 
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from colpitts_core.model import MASTER_X0, PAPER_PARAMS
+from colpitts_core.stepper import rk4_step
 from colpitts_graph.node_support import check_finite, run, state_message
 from colpitts_graph.topics import (
     CLOCK_QOS,
@@ -26,13 +33,6 @@ from colpitts_graph.topics import (
     RING_QOS,
     SLAVE_STATE_TOPIC,
 )
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
-
-from colpitts_core.model import MASTER_X0, PAPER_PARAMS
-from colpitts_core.stepper import rk4_step
 from colpitts_msgs.msg import OscillatorState
 
 _MAX_STEPS = 2**40
@@ -126,7 +126,6 @@ class MasterNode(Node):
         self._published_at = np.zeros(RING_DEPTH)
         self._latency: list[float] = []
         self._overruns = 0
-        self._timer = None
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""
@@ -143,8 +142,6 @@ class MasterNode(Node):
             )
             return response
         self._t0 = time.perf_counter()
-        if self._rtf > 0.0:
-            self._timer = self.create_timer(self._h / self._rtf, self._publish_due)
         self._publish_due()
         response.success = True
         response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}"
@@ -184,8 +181,16 @@ class MasterNode(Node):
             if k < self._last:
                 self._state = rk4_step(*self._state, 0.0, self._h, a, b, c, d, e)
                 check_finite("master state", k + 1, self._state)
-        if self._next > self._last and self._timer is not None:
-            self._timer.cancel()
+
+    def next_deadline(self) -> float | None:
+        """When the next step is due in real time (perf_counter seconds); None if not paced or not waiting on time."""
+        if self._t0 is None or self._rtf == 0.0 or self._next > min(self._last, self._slave_step + self._window):
+            return None
+        return self._t0 + self._next * self._h / self._rtf
+
+    def on_deadline(self) -> None:
+        """The spinner's wakeup at a step's deadline."""
+        self._publish_due()
 
     def on_stats(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """The run's statistics as one JSON object in ``message`` (success once the last step finished)."""

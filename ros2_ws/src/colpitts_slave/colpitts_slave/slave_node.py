@@ -7,14 +7,14 @@ S_{k+1}. S_0 is published by the start service once the ring is connected.
 
 from __future__ import annotations
 
-from colpitts_graph.node_support import check_finite, run, state_message
-from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.node_support import check_finite, run, state_message
+from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 
