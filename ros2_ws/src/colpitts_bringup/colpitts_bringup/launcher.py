@@ -10,6 +10,7 @@ nodes with SIGINT (then SIGTERM, SIGKILL), the recorder last; print the summary.
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import json
 import signal
@@ -240,7 +241,7 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
 def _state(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     if len(parts) != 3:
-        raise ValueError(f"a state is three comma-separated numbers x,y,z, got {text!r}")
+        raise argparse.ArgumentTypeError(f"a state is three comma-separated numbers x,y,z, got {text!r}")
     return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
 
 
@@ -258,6 +259,8 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     args = parser.parse_args(argv)
+    if args.save_states is not None and not Path(args.save_states).resolve().parent.is_dir():
+        raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
     if args.record is not None and not recorder_available():
         raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
     config = RunConfig(

@@ -1,0 +1,174 @@
+"""The graph as separate processes over DDS, through the launcher: scheme, synchronisation, faults, bad input.
+
+Runs are as fast as possible (rtf 0) and short; h = 0.01 s (rate 100) where the
+paper's scenario needs tens of seconds of sim time to synchronise.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from colpitts_core.gains import Gains
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
+
+pytestmark = pytest.mark.ros
+
+PAPER = Gains(k1=1.4077e-07, k3=2.4982)
+NODES = ("colpitts_master", "colpitts_slave", "backstepping_controller")
+
+
+def launch(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "colpitts_bringup", *args], capture_output=True, text=True, timeout=timeout, check=False
+    )
+
+
+def run_json(tmp_path: Path, *args: str) -> tuple[dict, dict]:
+    """Launch, expect success; the JSON summary and the saved arrays."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    states = tmp_path / "states.npz"
+    result = launch(*args, "--json", "--save-states", str(states))
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads(result.stdout), dict(np.load(states))
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """The paper's scenario at h = 0.01 s: 40 s, enabled by the supervisor's service call at 10 s."""
+    return run_json(
+        tmp_path_factory.mktemp("paper"), "--rate", "100", "--duration", "40", "--enable-at", "10", "--rtf", "0"
+    )
+
+
+def test_run_equals_offline_simulator_for_the_enable_step_that_took_effect(paper_run):
+    summary, states = paper_run
+    k_on = summary["enable_step"]
+    assert k_on is not None and 1000 <= k_on < 1100  # requested at sim time 10 s = step 1000
+    offline = simulate(Scenario.from_steps(dt=0.01, n_steps=4000, enable_step=k_on), PAPER)
+    scale = np.maximum(1.0, np.abs(offline.slave))
+    assert np.max(np.abs(states["slave"] - offline.slave) / scale) <= 1e-9
+    assert np.max(np.abs(states["master"] - offline.master) / np.maximum(1.0, np.abs(offline.master))) <= 1e-9
+    np.testing.assert_allclose(states["u"], offline.u, rtol=1e-9, atol=1e-12)
+    assert summary["tss_after_enable"] == pytest.approx(offline.tss, rel=1e-9)
+    assert summary["steps"] == 4000
+
+
+def test_slave_synchronises_after_enabling(paper_run):
+    summary, states = paper_run
+    error = np.linalg.norm(states["master"] - states["slave"], axis=1)
+    k_on = summary["enable_step"]
+    assert np.all(states["u"][:k_on] == 0.0) and np.all(states["enabled"][k_on:])
+    assert error[k_on] > 1.0  # chaotic, unsynchronised before
+    assert summary["final_error_norm"] == pytest.approx(error[-1])
+    assert summary["final_error_norm"] < 1e-6
+    assert summary["enable"] == [
+        {"step": 0, "t": 0.0, "enabled": False},
+        {"step": k_on, "t": pytest.approx(k_on * 0.01), "enabled": True},
+    ]
+    assert summary["gains"] == [{"step": 0, "t": 0.0, "k1": PAPER.k1, "k2": 0.0, "k3": PAPER.k3}]
+    for key in ("achieved_rate_hz", "latency_ms_p50", "latency_ms_p99"):
+        assert summary[key] > 0
+    assert summary["rtf"] == 0.0 and summary["overruns"] is None and summary["bag"] is None
+
+
+def test_two_runs_give_identical_state_sequences(tmp_path):
+    # Enabled before the start (--enable-at 0): the schedule itself is deterministic.
+    a_summary, a = run_json(tmp_path / "a", "--rate", "100", "--duration", "5", "--enable-at", "0", "--rtf", "0")
+    b_summary, b = run_json(tmp_path / "b", "--rate", "100", "--duration", "5", "--enable-at", "0", "--rtf", "0")
+    assert a_summary["enable_step"] == b_summary["enable_step"] == 0
+    for key in ("master", "slave", "u"):
+        assert np.array_equal(a[key], b[key]), key
+    assert not np.isnan(a["slave"]).any()
+
+
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(p) for p in path.read_text().split()] if path.exists() else []
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except FileNotFoundError:
+        return ""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+
+
+def test_a_killed_node_ends_the_run_naming_it(tmp_path):
+    log = tmp_path / "launcher.err"
+    with log.open("w") as stderr:
+        launcher = subprocess.Popen(
+            [sys.executable, "-m", "colpitts_bringup", "--duration", "600", "--rtf", "1", "--enable-at", "1"],
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            text=True,
+        )
+    try:
+        deadline = time.monotonic() + 120
+        while "started: h =" not in log.read_text():  # the master's log line: the run is on
+            assert launcher.poll() is None, log.read_text()[-3000:]
+            assert time.monotonic() < deadline, "the run did not start"
+            time.sleep(0.1)
+        children = {pid: _cmdline(pid) for pid in _children(launcher.pid)}
+        slave = next(pid for pid, cmd in children.items() if "-m colpitts_slave" in cmd)
+        os.kill(slave, signal.SIGKILL)
+        killed_at = time.monotonic()
+        launcher.wait(timeout=60)
+        assert time.monotonic() - killed_at < 30  # noticed within 0.1 s; the rest is the others' clean stop
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    err = log.read_text()
+    assert launcher.returncode == 1
+    assert "node colpitts_slave" in err and "killed by SIGKILL" in err
+    assert "Traceback" not in err
+    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
+    assert launcher.stdout.read() == ""  # no summary of a broken run
+
+
+def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path):
+    # k3 (x_m - x_s) overflows for x_s = -1e308: U_0 = inf.
+    result = launch("--rate", "100", "--duration", "2", "--enable-at", "0", "--rtf", "0", "--slave-x0=-1e308,0,0")
+    assert result.returncode == 1
+    assert "non-finite control input at step 0" in result.stderr
+    assert "node backstepping_controller" in result.stderr and "exit status 1" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stdout == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--rate", "0"], "--rate must be > 0"),
+        (["--rtf", "-1"], "--rtf must be >= 0"),
+        (["--duration", "nan"], "must be finite"),
+        (["--duration", "1.0005", "--enable-at", "0"], "not a whole number of steps"),
+        (["--enable-at", "80"], "enable_at"),
+        (["--params", "/no/such/file.yaml"], "no such file"),
+        (["--slave-x0", "1,2"], "three comma-separated numbers"),
+        (["--save-states", "/no/such/dir/s.npz"], "no such directory"),
+        (["--bogus"], "unrecognized arguments"),
+    ],
+)
+def test_bad_command_line_is_one_line_and_exit_2(args, message):
+    result = launch(*args, timeout=60)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("colpitts_bringup: error:")
