@@ -156,8 +156,18 @@ def test_log_times_follow_sim_time_and_publish_times_the_wall_clock(recorded):
 
 
 def test_sigterm_finishes_the_bag_too(ros, tmp_path):
+    node, executor = ros
     process = _start_recorder(tmp_path / "term", ros)
-    ros[0].publish_run(50)
+    node.publish_run(50)
+    counts = node.create_client(Trigger, f"/{RECORDER_NODE}/counts")
+
+    def all_written() -> bool:
+        future = counts.call_async(Trigger.Request())
+        _until(executor, future.done, what="a ~/counts answer")
+        return all(json.loads(future.result().message)[t] == 50 for t in TOPICS)
+
+    _until(executor, all_written, what="~/counts to show every message")
+    node.destroy_client(counts)
     code, err = _stop(process, signal.SIGTERM)
     assert code == 0, err
     counts = {t.name: t.message_count for t in read_metadata(tmp_path / "term").topics}

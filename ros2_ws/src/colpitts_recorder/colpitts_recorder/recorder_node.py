@@ -11,6 +11,10 @@ created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
 
+Services (std_srvs/Trigger), for a launcher: ``~/ready`` is true once every
+subscription has a matched publisher; ``~/counts`` gives the messages written
+per topic as JSON, so the publishers can be kept alive until all arrived.
+
 Stopping: SIGINT or SIGTERM does not shut the context down at once (rclpy's
 default handler would, and the messages still in flight would be lost);
 the node drains until nothing has arrived for ``drain_quiet`` seconds, then
@@ -20,6 +24,7 @@ the bag is finished (metadata.yaml + a complete .mcap) and the exit status is 0.
 from __future__ import annotations
 
 import importlib
+import json
 import signal
 import threading
 import time
@@ -28,7 +33,6 @@ from functools import partial
 from typing import Any
 
 import rclpy
-from colpitts_graph.topics import RECORDED_TOPICS, RECORDER_NODE
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -38,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
+from colpitts_graph.topics import RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
 from colpitts_recorder.metadata import qos_dict
@@ -80,6 +85,9 @@ class Recorder(Node):
         # Graph discovery (what a launcher sees) runs ahead of DDS matching: a publisher may be listed
         # before its messages reach this node. ~/ready answers true once every subscription is matched.
         self.create_service(Trigger, "~/ready", self._on_ready)
+        # ~/counts: messages written per topic (JSON in the message), so a launcher can hold the
+        # publishers until the recorder has everything: a publisher that exits takes unacked samples along.
+        self.create_service(Trigger, "~/counts", self._on_counts)
         # A steady timer: the node clock is sim time and stops with the run.
         self.create_timer(flush_period, self._on_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -99,6 +107,7 @@ class Recorder(Node):
     def _write(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         if not self._writer.has_topic(topic):
             self._add_channel(topic)
+            self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
         log_time = self.get_clock().now().nanoseconds if self._sim_time else info["received_timestamp"]
         sequence = info.get("publication_sequence_number", 0)
         self._writer.write(
@@ -108,6 +117,15 @@ class Recorder(Node):
             publish_time_ns=info["source_timestamp"],
             sequence=0 if sequence == _SEQUENCE_UNSUPPORTED else sequence % 2**32,
         )
+
+    def _check_first_sequence(self, topic: str, sequence: int) -> None:
+        # A single publisher numbers its messages from 1: a later first number means the ones before
+        # were published before that publisher had matched this subscription (volatile: never delivered).
+        if 1 < sequence != _SEQUENCE_UNSUPPORTED and self.count_publishers(topic) == 1:
+            self.get_logger().warning(
+                f"{topic}: the first message received is number {sequence} of its publisher: "
+                f"{sequence - 1} were published before it had matched this recorder"
+            )
 
     def _add_channel(self, topic: str) -> None:
         offered = [qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
@@ -121,6 +139,12 @@ class Recorder(Node):
         missing = self.unmatched_topics()
         response.success = not missing
         response.message = "all subscriptions matched" if not missing else "not matched yet: " + ", ".join(missing)
+        return response
+
+    def _on_counts(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        counts = self._writer.counts
+        response.success = True
+        response.message = json.dumps({topic: counts.get(topic, 0) for topic in self._by_topic})
         return response
 
     def _on_flush(self) -> None:
