@@ -11,6 +11,8 @@ so "next step" is exact.
 
 from __future__ import annotations
 
+import time
+
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -19,7 +21,7 @@ from std_srvs.srv import SetBool
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
-from colpitts_graph.node_support import check_finite, run
+from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -27,6 +29,7 @@ from colpitts_msgs.msg import ControlInput, OscillatorState
 PAPER_GAINS = {"k1": 1.4077e-07, "k2": 0.0, "k3": 2.4982}
 # An upper end for k3's advertised range: FloatingPointRange needs one; the law itself only needs k3 >= 0.
 K3_MAX = 1e6
+CONNECT_POLL_S = 0.005
 
 _DESCRIPTIONS = {
     "k1": f"Backstepping gain k1 (section 3), 0 <= k1 < b = {PAPER_PARAMS.b}; applied from the next step.",
@@ -68,6 +71,8 @@ class ControllerNode(Node):
                     floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
                 ),
             )
+        self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
+        self._connected = False  # until /controller/u has its subscribers matched
         self._b = PAPER_PARAMS.b
         self._a, _, _, self._d, self._e = PAPER_PARAMS.as_tuple()
         self._dt = 1.0 / self.get_parameter("rate_hz").value
@@ -128,11 +133,22 @@ class ControllerNode(Node):
             self._slave = msg
             self._compute()
 
+    def next_deadline(self) -> float | None:
+        """While the first U waits for its subscribers to match: poll again shortly (the spinner calls on_deadline)."""
+        return None if self._connected or self._slave is None else time.perf_counter() + CONNECT_POLL_S
+
+    def on_deadline(self) -> None:
+        self._compute()
+
     def _compute(self) -> None:
         """Publish U_k once both M_k and S_k (k = the next step) are here."""
         slave, k = self._slave, self._next_step
         if slave is None or slave.step != k or k not in self._masters:
             return
+        if not self._connected:
+            if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
+                return  # retried from on_deadline
+            self._connected = True
         xm, ym, zm = self._masters.pop(k)
         xs, ys, zs = slave.x, slave.y, slave.z
         check_finite("master/slave state", k, (xm, ym, zm, xs, ys, zs))

@@ -26,11 +26,20 @@ from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
 from colpitts_bringup.summary import format_text, save_states, summarize
-from colpitts_bringup.supervisor import SupervisorNode
+from colpitts_bringup.supervisor import SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import ArgumentParser, finite_float, run
 from colpitts_core.scenario import Scenario
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import CONTROLLER_NODE, DEFAULT_WINDOW, MASTER_NODE, RECORDER_NODE, SLAVE_NODE
+from colpitts_graph.topics import (
+    CONTROL_TOPIC,
+    CONTROLLER_NODE,
+    DEFAULT_WINDOW,
+    MASTER_NODE,
+    MASTER_STATE_TOPIC,
+    RECORDER_NODE,
+    SLAVE_NODE,
+    SLAVE_STATE_TOPIC,
+)
 
 PROG = "colpitts_bringup"
 CONNECT_TIMEOUT_S = 60.0
@@ -74,24 +83,26 @@ class RunConfig:
 
 def node_specs(config: RunConfig) -> list[NodeSpec]:
     """The ring's node processes (master, slave, controller) and, when recording, the recorder last."""
-    common = ["-p", f"rate_hz:={float(config.rate_hz)!r}"]
-    if config.params_file is not None:
-        common += ["--params-file", config.params_file]
-    master = [
-        "-p",
-        f"rtf:={float(config.rtf)!r}",
-        "-p",
-        f"steps:={config.scenario.n_steps}",
-        "-p",
-        f"window:={config.window}",
-    ]
-    if config.master_x0 is not None:
-        master += ["-p", f"initial_state:={list(map(float, config.master_x0))}"]
-    slave = [] if config.slave_x0 is None else ["-p", f"initial_state:={list(map(float, config.slave_x0))}"]
+    endpoints = expected_endpoints(recording=config.record_dir is not None)
+
+    def ros_args(topic: str, initial_state: tuple[float, ...] | None, *extra: str) -> tuple[str, ...]:
+        args = ["--ros-args", "-p", f"rate_hz:={float(config.rate_hz)!r}"]
+        args += ["-p", f"min_subscribers:={len(endpoints[topic][1])}", *extra]
+        if initial_state is not None:
+            args += ["-p", f"initial_state:={list(map(float, initial_state))}"]
+        if config.params_file is not None:
+            args += ["--params-file", config.params_file]
+        return tuple(args)
+
+    pacing = ("-p", f"rtf:={float(config.rtf)!r}", "-p", f"steps:={config.scenario.n_steps}")
     specs = [
-        NodeSpec(MASTER_NODE, "colpitts_master", ("--ros-args", *common, *master)),
-        NodeSpec(SLAVE_NODE, "colpitts_slave", ("--ros-args", *common, *slave)),
-        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ("--ros-args", *common)),
+        NodeSpec(
+            MASTER_NODE,
+            "colpitts_master",
+            ros_args(MASTER_STATE_TOPIC, config.master_x0, *pacing, "-p", f"window:={config.window}"),
+        ),
+        NodeSpec(SLAVE_NODE, "colpitts_slave", ros_args(SLAVE_STATE_TOPIC, config.slave_x0)),
+        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ros_args(CONTROL_TOPIC, None)),
     ]
     if config.record_dir is not None:
         specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,)))

@@ -12,9 +12,12 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
 
 from colpitts_graph.spinner import Spinner
 from colpitts_msgs.msg import OscillatorState
@@ -31,6 +34,38 @@ def check_finite(what: str, step: int, values: tuple[float, ...]) -> None:
     """Raise ``NonFiniteError`` naming ``what`` and ``step`` if any of ``values`` is not finite."""
     if not all(math.isfinite(v) for v in values):
         raise NonFiniteError(f"non-finite {what} at step {step}: {values!r}; not published, stopping")
+
+
+def declare_min_subscribers(node: Node, topic: str) -> int:
+    """Declare and read the ``min_subscribers`` parameter: matches ``topic`` needs before the node publishes."""
+    node.declare_parameter(
+        "min_subscribers",
+        1,
+        ParameterDescriptor(
+            description=f"Matched subscriptions {topic} needs before the first message (the launcher sets it, "
+            "so that no subscriber it waits for, e.g. a recorder, misses the start).",
+            integer_range=[IntegerRange(from_value=0, to_value=100)],
+            read_only=True,
+        ),
+    )
+    return node.get_parameter("min_subscribers").value
+
+
+def connection_gap(
+    node: Node, publisher: Publisher, *, min_subscribers: int, subscription: Subscription | None = None
+) -> str | None:
+    """What is missing before ``publisher`` may publish its first message, or None.
+
+    It must have matched at least ``min_subscribers`` subscriptions and every subscription this node
+    sees in the graph; ``subscription`` (if given) must have matched a publisher.
+    """
+    needed = max(min_subscribers, node.count_subscribers(publisher.topic_name))
+    matched = publisher.get_subscription_count()
+    if matched < needed:
+        return f"{matched}/{needed} subscriptions of {publisher.topic_name} matched"
+    if subscription is not None and subscription.get_publisher_count() < 1:
+        return f"no publisher of {subscription.topic_name} matched"
+    return None
 
 
 def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[float, float, float]) -> OscillatorState:

@@ -22,7 +22,7 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
-from colpitts_graph.node_support import check_finite, run, state_message
+from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run, state_message
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
@@ -99,6 +99,7 @@ class MasterNode(Node):
             list(MASTER_X0),
             ParameterDescriptor(description="Master state (x, y, z) at t = 0.", read_only=True),
         )
+        self._min_subscribers = declare_min_subscribers(self, MASTER_STATE_TOPIC)
         self._h = 1.0 / self.get_parameter("rate_hz").value
         self._rtf = self.get_parameter("rtf").value
         self._last = self.get_parameter("steps").value or _MAX_STEPS
@@ -132,14 +133,9 @@ class MasterNode(Node):
         if self._t0 is not None:
             response.success, response.message = False, "already running"
             return response
-        subscribers = self.count_subscribers(MASTER_STATE_TOPIC)
-        matched = self._state_pub.get_subscription_count()
-        if subscribers < 1 or matched < subscribers or self._slave_sub.get_publisher_count() < 1:
-            response.success = False
-            response.message = (
-                f"not connected: {matched}/{subscribers} subscribers of {MASTER_STATE_TOPIC} matched, "
-                f"{self._slave_sub.get_publisher_count()} publishers of {SLAVE_STATE_TOPIC}"
-            )
+        gap = connection_gap(self, self._state_pub, min_subscribers=self._min_subscribers, subscription=self._slave_sub)
+        if gap is not None:
+            response.success, response.message = False, f"not connected: {gap}"
             return response
         self._t0 = time.perf_counter()
         self._publish_due()

@@ -13,7 +13,7 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
 from colpitts_core.stepper import rk4_step
-from colpitts_graph.node_support import check_finite, run, state_message
+from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run, state_message
 from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -37,6 +37,7 @@ class SlaveNode(Node):
             list(SLAVE_X0),
             ParameterDescriptor(description="Slave state (x, y, z) at t = 0.", read_only=True),
         )
+        self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)
         self._h = 1.0 / self.get_parameter("rate_hz").value
         x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
         if len(x0) != 3:
@@ -53,16 +54,11 @@ class SlaveNode(Node):
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
-        subscribers = self.count_subscribers(SLAVE_STATE_TOPIC)
-        matched = self._pub.get_subscription_count()
+        gap = connection_gap(self, self._pub, min_subscribers=self._min_subscribers, subscription=self._sub)
         if self._started:
             response.success, response.message = False, f"already started, at step {self._step}"
-        elif subscribers < 1 or matched < subscribers or self._sub.get_publisher_count() < 1:
-            response.success = False
-            response.message = (
-                f"not connected: {matched}/{subscribers} subscribers of {SLAVE_STATE_TOPIC} matched, "
-                f"{self._sub.get_publisher_count()} publishers of {CONTROL_TOPIC}"
-            )
+        elif gap is not None:
+            response.success, response.message = False, f"not connected: {gap}"
         else:
             self._started = True
             check_finite("slave state", 0, self._state)
