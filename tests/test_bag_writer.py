@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
-from colpitts_graph.topics import RING_QOS
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 
+from colpitts_graph.topics import RING_QOS
 from colpitts_msgs.msg import OscillatorState
 from colpitts_recorder.bag_writer import BagWriter, BagWriterError, WriterOptions
 from colpitts_recorder.message_definitions import (

@@ -8,6 +8,11 @@
   <license>Apache-2.0</license>
 
   <exec_depend>colpitts_core</exec_depend>
+  <exec_depend>colpitts_graph</exec_depend>
+  <exec_depend>colpitts_msgs</exec_depend>
+  <exec_depend>colpitts_recorder</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
   <export>

@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Analysis of recorded runs (MCAP bags in the rosbag2 layout): info, report, figures, play, export, recover.",
+    description="Analysis of recorded runs (MCAP bags in the rosbag2 layout): info, report, play, export, recover.",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -12,12 +12,11 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
-
 from colpitts_analysis import metrics
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_analysis.figures import write_figures
 from colpitts_analysis.run import Run, extract_run, gain_events
+from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
 
 
 def _run_facts(run: Run) -> dict[str, Any]:

@@ -72,11 +72,12 @@ def peak_error(run: Run) -> dict[str, float] | None:
 def offline_twin(run: Run) -> dict[str, float] | None:
     """The offline simulator on the recorded schedule: its TSS and the largest state difference.
 
-    Only for a run recorded from step 0 with one set of gains while enabled
-    (the simulator holds the gains fixed); None otherwise.
+    The scheme is a map of the (master, slave) state, so the simulation starts
+    from the first recorded step's states (step 0 for a complete bag). Only for
+    one set of gains while enabled (the simulator holds the gains fixed); None otherwise.
     """
     i = enable_index(run)
-    if i is None or run.steps[0] != 0 or run.n_steps < 1:
+    if i is None or run.n_steps < 1:
         return None
     active = run.gains[run.enabled]
     if len(active) == 0 or np.any(active != active[0]):
@@ -87,4 +88,4 @@ def offline_twin(run: Run) -> dict[str, float] | None:
     )
     twin = simulate(scenario, Gains(k1=k1, k2=k2, k3=k3, b=scenario.params.b))
     difference = max(float(np.max(np.abs(twin.master - run.master))), float(np.max(np.abs(twin.slave - run.slave))))
-    return {"tss_after_enable": twin.tss, "max_state_difference": difference}
+    return {"from_step": int(run.steps[0]), "tss_after_enable": twin.tss, "max_state_difference": difference}

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from colpitts_analysis.bag import Bag, BagError
 from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
@@ -19,8 +21,6 @@ from colpitts_graph.topics import (
     PARAMETER_EVENTS_TOPIC,
     SLAVE_STATE_TOPIC,
 )
-
-from colpitts_analysis.bag import Bag, BagError
 
 # rcl_interfaces/msg/ParameterType: which field of ParameterValue holds the value.
 _VALUE_FIELDS = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value"}

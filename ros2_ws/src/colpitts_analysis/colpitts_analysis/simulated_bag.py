@@ -10,6 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from colpitts_core.simulate import Trajectory
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
@@ -21,10 +25,6 @@ from colpitts_graph.topics import (
     RING_QOS,
     SLAVE_STATE_TOPIC,
 )
-from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
-
-from colpitts_core.simulate import Trajectory
 from colpitts_msgs.msg import ControlInput, OscillatorState
 from colpitts_recorder.bag_writer import BagWriter, WriterOptions
 from colpitts_recorder.message_definitions import message_definition

@@ -75,9 +75,10 @@ def format_report(data: dict[str, Any]) -> str:
         f"final |e|                {data['final_error_norm']:.6g}",
         "offline simulator        "
         + (
-            "- (not comparable: gains changed, or no controlled part from step 0)"
+            "- (not comparable: not enabled, or the gains changed while enabled)"
             if offline is None
-            else f"TSS {offline['tss_after_enable']:.10g}, max state difference {offline['max_state_difference']:.3g}"
+            else f"TSS {offline['tss_after_enable']:.10g}, max state difference "
+            f"{offline['max_state_difference']:.3g} (from step {offline['from_step']})"
         ),
     ]
     lines += _events(data["parameter_events"])

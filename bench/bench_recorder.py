@@ -1,0 +1,169 @@
+"""Recorder benchmarks: the bag writer's ceiling, the recorder node's ceiling over DDS, the cost on the graph.
+
+1. ``BagWriter.write`` alone (no ROS): messages/s for each chunk compression.
+2. The recorder process fed by a publisher in this process at paced rates:
+   messages recorded vs published (reliable, the graph's depth of 1000).
+3. The launcher with and without ``--record``: as fast as possible, and at
+   1 kHz real time (steps, overruns, steps missing from the bag).
+Figures are provisional on a shared machine; compare rows of one run.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+N_WRITE = 200_000
+PACED_RATES = (2_000, 5_000, 10_000, 20_000)
+PACED_SECONDS = 2.0
+GRAPH_SECONDS = 5.0
+
+
+def bench_writer(tmp: Path) -> None:
+    from rclpy.serialization import serialize_message
+
+    from colpitts_msgs.msg import OscillatorState
+    from colpitts_recorder.bag_writer import BagWriter, WriterOptions
+    from colpitts_recorder.message_definitions import message_definition
+
+    data = serialize_message(OscillatorState(step=123456, t=123.456, x=1.0, y=2.0, z=3.0))
+    definition = message_definition("colpitts_msgs/msg/OscillatorState")
+    print(f"{'BagWriter.write':<28} {'msgs':>8} {'msgs/s':>10} {'bytes/msg':>10}")
+    for compression in ("zstd", "lz4", "none"):
+        bag = tmp / f"w_{compression}"
+        start = time.perf_counter()
+        with BagWriter(bag, WriterOptions(compression=compression)) as writer:
+            writer.add_topic("/master/state", definition, offered_qos_profiles=[])
+            for k in range(N_WRITE):
+                writer.write("/master/state", data, log_time_ns=k * 1_000_000, publish_time_ns=k)
+        elapsed = time.perf_counter() - start
+        size = writer.path.stat().st_size
+        print(f"{'  ' + compression:<28} {N_WRITE:>8} {N_WRITE / elapsed:>10.0f} {size / N_WRITE:>10.1f}")
+
+
+def _call(node, executor, client, request, timeout=30.0):
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() > deadline:
+            raise TimeoutError(client.srv_name)
+        executor.spin_once(timeout_sec=0.05)
+    return future.result()
+
+
+def bench_recorder_node(tmp: Path) -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from colpitts_graph.topics import RECORDER_NODE, RING_QOS
+    from colpitts_msgs.msg import OscillatorState
+    from colpitts_recorder.metadata import read_metadata
+
+    print(f"\n{'recorder over DDS (paced)':<28} {'rate':>8} {'sent':>8} {'recorded':>9} {'lost':>6}")
+    rclpy.init()
+    node = Node("bench_recorder_feeder")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    publisher = node.create_publisher(OscillatorState, "/master/state", RING_QOS)
+    ready = node.create_client(Trigger, f"/{RECORDER_NODE}/ready")
+    try:
+        for rate in PACED_RATES:
+            bag = tmp / f"paced_{rate}"
+            recorder = subprocess.Popen(
+                [sys.executable, "-m", "colpitts_recorder", str(bag)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            deadline = time.monotonic() + 60
+            while not (ready.service_is_ready() and publisher.get_subscription_count() >= 1):
+                executor.spin_once(timeout_sec=0.05)
+                if time.monotonic() > deadline:
+                    raise TimeoutError("recorder not matched")
+            while not _call(node, executor, ready, Trigger.Request()).success:
+                time.sleep(0.05)
+            n = int(rate * PACED_SECONDS)
+            msg = OscillatorState()
+            start = time.perf_counter()
+            for k in range(n):
+                target = start + k / rate
+                while time.perf_counter() < target:
+                    pass
+                msg.step = k
+                publisher.publish(msg)
+            publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+            recorder.send_signal(signal.SIGINT)
+            recorder.wait(timeout=60)
+            recorded = next(t.message_count for t in read_metadata(bag).topics if t.name == "/master/state")
+            print(f"{'':<28} {rate:>8} {n:>8} {recorded:>9} {n - recorded:>6}")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _launch(tmp: Path, name: str, *, rtf: str, record: bool) -> dict:
+    args = [
+        sys.executable,
+        "-m",
+        "colpitts_bringup",
+        "--duration",
+        str(GRAPH_SECONDS),
+        "--enable-at",
+        "1",
+        "--rtf",
+        rtf,
+        "--json",
+    ]
+    bag = tmp / name
+    if record:
+        args += ["--record", str(bag)]
+    result = subprocess.run(args, capture_output=True, text=True, timeout=600, check=False)
+    if result.returncode != 0:
+        return {"error": result.stderr.strip().splitlines()[-1] if result.stderr.strip() else "failed"}
+    summary = json.loads(result.stdout)
+    if record:
+        from colpitts_recorder.metadata import read_metadata
+
+        counts = {t.name: t.message_count for t in read_metadata(bag).topics}
+        summary["missing"] = max(0, summary["steps"] + 1 - counts.get("/master/state", 0))
+    return summary
+
+
+def bench_graph(tmp: Path) -> None:
+    print(
+        f"\n{'graph, ' + str(GRAPH_SECONDS) + ' s of sim time':<28} {'record':>7} {'steps/s':>9} {'wall s':>7} "
+        f"{'overruns':>9} {'missing':>8}"
+    )
+    for label, rtf in (("as fast as possible", "0"), ("1 kHz real time", "1")):
+        for record in (False, True):
+            s = _launch(tmp, f"graph_{rtf}_{int(record)}", rtf=rtf, record=record)
+            if "error" in s:
+                print(f"{'  ' + label:<28} {record!s:>7} error: {s['error']}")
+                continue
+            rate, wall = s.get("achieved_rate_hz"), s.get("wall_time_s")
+            print(
+                f"{'  ' + label:<28} {record!s:>7} {rate or float('nan'):>9.0f} {wall or float('nan'):>7.2f} "
+                f"{s.get('overruns') if s.get('overruns') is not None else '-':>9} "
+                f"{s.get('missing', '-'):>8}"
+            )
+
+
+def main() -> None:
+    tmp = Path(tempfile.mkdtemp(prefix="bench_recorder_"))
+    try:
+        bench_writer(tmp)
+        bench_recorder_node(tmp)
+        bench_graph(tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
