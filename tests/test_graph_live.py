@@ -1,6 +1,6 @@
 """A live run, changed from outside while it runs: gains through the parameter services, the enable service.
 
-One graph runs in real time (rtf 2, h = 0.01 s, 30 s of sim time); this test
+One graph runs in real time (rtf 2, h = 0.01 s, 50 s of sim time); this test
 process and a ``colpitts_bringup.param`` process act on it mid-run, then the
 saved states and the summary are checked. The last test starts a controller
 alone, before any graph exists.
@@ -183,6 +183,7 @@ def test_enable_twice_disable_and_reenable(live):
     assert not actions["disable_again"].success and "already disabled" in actions["disable_again"].message
     assert actions["reenable"].success
     off, on = _step(actions["disable"].message), _step(actions["reenable"].message)
+    assert on < summary["steps"] - 100, "the run ended before the checks were done (machine too loaded?)"
     k_on = summary["enable_step"]
     assert [(e["step"], e["enabled"]) for e in summary["enable"]] == [
         (0, False),
