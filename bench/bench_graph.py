@@ -2,9 +2,10 @@
 
 Each row is one ``python -m colpitts_bringup ... --json`` run of the three ring
 nodes (plus the launcher's supervisor, which receives every message), no
-recorder. Latency: master publishes M_k -> master receives S_{k+1}
-(controller and slave in between), both on the master's monotonic clock; an
-overrun is a step whose S_{k+1} arrived after the deadline t0 + (k + 1) h.
+recorder, h = 1 ms. Latency: master publishes M_k -> slave publishes S_{k+1}
+(controller and slave in between), both read on CLOCK_MONOTONIC; an overrun is
+a step whose S_{k+1} was published after its deadline t0 + (k + 1) h. In real
+time the master releases M_k ``lead`` steps before t_k (pipelining slack).
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ import sys
 
 RUNS = [
     ("as fast as possible", ["--duration", "20", "--rtf", "0", "--enable-at", "5"]),
-    ("real time, 1 kHz", ["--duration", "20", "--rtf", "1", "--enable-at", "5"]),
+    ("real time, lead 0", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "0"]),
+    ("real time, lead 2", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "2"]),
+    ("real time, lead 8", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "8"]),
 ]
-TARGETS = {"as fast as possible": ">= 1500 steps/s", "real time, 1 kHz": "1000 steps/s, 0 overruns"}
+TARGETS = {"as fast as possible": ">= 1500 steps/s"} | {name: "1 kHz, 0 overruns" for name, _ in RUNS[1:]}
 
 
 def launch(args: list[str]) -> dict:

@@ -15,28 +15,32 @@ import importlib.util
 import json
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
-from colpitts_bringup.summary import format_text, save_states, summarize
+from colpitts_bringup.summary import format_text, save_states, summarize, timing_stats
 from colpitts_bringup.supervisor import SupervisorNode, expected_endpoints
-from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
 from colpitts_core.scenario import Scenario
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    DEFAULT_LEAD,
     DEFAULT_WINDOW,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     RECORDER_NODE,
+    RING_DEPTH,
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
 )
@@ -62,6 +66,7 @@ class RunConfig:
     rtf: float = 1.0
     enable_at: float = 20.0
     window: int = DEFAULT_WINDOW
+    lead: int = DEFAULT_LEAD
     params_file: str | None = None
     record_dir: str | None = None
     master_x0: tuple[float, ...] | None = None
@@ -70,6 +75,8 @@ class RunConfig:
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:
             raise ValueError(f"--rate must be > 0, got {self.rate_hz!r}")
+        if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
+            raise ValueError(f"need 0 <= --lead < --window <= {RING_DEPTH // 2}, got {self.lead} and {self.window}")
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
@@ -81,8 +88,11 @@ class RunConfig:
         return Scenario(dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at)
 
 
-def node_specs(config: RunConfig) -> list[NodeSpec]:
-    """The ring's node processes (master, slave, controller) and, when recording, the recorder last."""
+def node_specs(config: RunConfig, *, timing_dir: Path) -> list[NodeSpec]:
+    """The ring's node processes (master, slave, controller) and, when recording, the recorder last.
+
+    Master and slave write their publish times into ``timing_dir`` (master.npz, slave.npz) at shutdown.
+    """
     endpoints = expected_endpoints(recording=config.record_dir is not None)
 
     def ros_args(topic: str, initial_state: tuple[float, ...] | None, *extra: str) -> tuple[str, ...]:
@@ -94,14 +104,15 @@ def node_specs(config: RunConfig) -> list[NodeSpec]:
             args += ["--params-file", config.params_file]
         return tuple(args)
 
-    pacing = ("-p", f"rtf:={float(config.rtf)!r}", "-p", f"steps:={config.scenario.n_steps}")
+    master_timing, slave_timing = (
+        f"timing_file:={timing_dir / 'master.npz'}",
+        f"timing_file:={timing_dir / 'slave.npz'}",
+    )
+    master = ("-p", f"rtf:={float(config.rtf)!r}", "-p", f"steps:={config.scenario.n_steps}")
+    master += ("-p", f"window:={config.window}", "-p", f"lead:={config.lead}", "-p", master_timing)
     specs = [
-        NodeSpec(
-            MASTER_NODE,
-            "colpitts_master",
-            ros_args(MASTER_STATE_TOPIC, config.master_x0, *pacing, "-p", f"window:={config.window}"),
-        ),
-        NodeSpec(SLAVE_NODE, "colpitts_slave", ros_args(SLAVE_STATE_TOPIC, config.slave_x0)),
+        NodeSpec(MASTER_NODE, "colpitts_master", ros_args(MASTER_STATE_TOPIC, config.master_x0, *master)),
+        NodeSpec(SLAVE_NODE, "colpitts_slave", ros_args(SLAVE_STATE_TOPIC, config.slave_x0, "-p", slave_timing)),
         NodeSpec(CONTROLLER_NODE, "backstepping_controller", ros_args(CONTROL_TOPIC, None)),
     ]
     if config.record_dir is not None:
@@ -115,7 +126,7 @@ class Run:
     def __init__(self, config: RunConfig, node: SupervisorNode, processes: list[NodeProcess]) -> None:
         self.config, self.node, self.processes = config, node, processes
         self.spinner = Spinner(node)
-        self.enable_message: str | None = None
+        self._enable_future = None
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
         """Spin until ``condition()`` is truthy; RunError on a dead node or after ``timeout_s``."""
@@ -158,11 +169,16 @@ class Run:
 
     def request_enable(self) -> None:
         """Enable the controller now, without waiting: the supervisor keeps receiving while the call is in flight."""
-        future = self.node.enable.call_async(SetBool.Request(data=True))
-        future.add_done_callback(lambda f: setattr(self, "enable_message", f.result().message))
+        self._enable_future = self.node.enable.call_async(SetBool.Request(data=True))
 
-    def execute(self) -> dict:
-        """Connect, start, supervise to the last step; the master's timing statistics."""
+    @property
+    def enable_message(self) -> str | None:
+        """The enable service's answer, once it came (polled: the spinner runs no done-callbacks)."""
+        future = self._enable_future
+        return future.result().message if future is not None and future.done() else None
+
+    def execute(self) -> None:
+        """Connect, start, supervise to the last step."""
         node = self.node
         self.spin_until(
             lambda: node.connection_gap() is None,
@@ -172,7 +188,8 @@ class Run:
         enable_step = self.config.scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
-            self.enable_message = self.call(node.enable, SetBool.Request(data=True)).message
+            self.request_enable()
+            self.spin_until(lambda: self.enable_message, timeout_s=SERVICE_TIMEOUT_S, what=lambda: "no enable response")
         self.call_until_success(node.slave_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
         self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
         progress_step, progress_at, next_poll = -1, time.monotonic(), 0.0
@@ -189,13 +206,11 @@ class Run:
                 elif now - progress_at > STALL_TIMEOUT_S:
                     raise RunError(f"ring stalled: no slave state after step {progress_step} for {STALL_TIMEOUT_S} s")
                 next_poll = now + DEATH_POLL_S
-        stats = json.loads(self.call_until_success(node.master_stats, Trigger.Request(), timeout_s=10.0).message)
         self.spin_until(
             lambda: self.enable_message is not None,
             timeout_s=SERVICE_TIMEOUT_S,
             what=lambda: "no response from the enable service",
         )
-        return stats
 
 
 def recorder_available() -> bool:
@@ -211,42 +226,61 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def read_timing(timing_dir: Path, config: RunConfig) -> dict:
+    """The run's rate, overruns and latency from the master's and the slave's publish logs."""
+    n = config.scenario.n_steps
+    with np.load(timing_dir / "master.npz") as master, np.load(timing_dir / "slave.npz") as slave:
+        return timing_stats(
+            t0=float(master["t0"]),
+            master_published=master["published"][: n + 1],
+            slave_published=slave["published"][: n + 1],
+            dt=config.scenario.dt,
+            rtf=config.rtf,
+        )
+
+
 def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dict | None, str | None]:
     """Run the graph once: (exit status, summary or None, error message or None)."""
     signal.signal(signal.SIGTERM, _interrupt)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = SupervisorNode(
-        n_steps=config.scenario.n_steps, dt=config.scenario.dt, recording=config.record_dir is not None
-    )
-    processes = [NodeProcess(spec) for spec in node_specs(config)]
-    ring = [p for p in processes if p.name != RECORDER_NODE]
-    recorder = [p for p in processes if p.name == RECORDER_NODE]
-    status, summary, error = 0, None, None
-    run = Run(config, node, processes)
-    try:
-        stats = run.execute()
+    with tempfile.TemporaryDirectory(prefix="colpitts_timing_") as tmp:
+        timing_dir = Path(tmp)
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = SupervisorNode(
+            n_steps=config.scenario.n_steps, dt=config.scenario.dt, recording=config.record_dir is not None
+        )
+        processes = [NodeProcess(spec) for spec in node_specs(config, timing_dir=timing_dir)]
+        ring = [p for p in processes if p.name != RECORDER_NODE]
+        recorder = [p for p in processes if p.name == RECORDER_NODE]
+        status, error = 0, None
+        run = Run(config, node, processes)
+        try:
+            run.execute()
+        except RunError as failure:
+            status, error = RUN_FAILED, str(failure)
+        except KeyboardInterrupt:
+            status, error = 130, "interrupted"
+        finally:
+            stopped = stop(ring)
+            stopped.update(stop(recorder, grace_s=30.0))
+            run.spinner.close()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        if status != 0:
+            return status, None, error
+        failed = {name: code for name, code in stopped.items() if code != 0}
+        if failed:
+            return (
+                RUN_FAILED,
+                None,
+                "; ".join(f"node {name} ended with {describe_status(code)}" for name, code in failed.items()),
+            )
         record = node.record()
         if save_path is not None:
             save_states(save_path, record)
         bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
-        summary = summarize(record, stats=stats, bag=bag)
+        summary = summarize(record, stats=read_timing(timing_dir, config), bag=bag)
         summary["enable_response"] = run.enable_message
-    except RunError as failure:
-        status, error = RUN_FAILED, str(failure)
-    except KeyboardInterrupt:
-        status, error = 130, "interrupted"
-    finally:
-        stopped = stop(ring)
-        stopped.update(stop(recorder, grace_s=30.0))
-        run.spinner.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    if status == 0:
-        failed = {name: code for name, code in stopped.items() if code != 0}
-        if failed:
-            status = RUN_FAILED
-            error = "; ".join(f"node {name} ended with {describe_status(code)}" for name, code in failed.items())
-    return status, summary, error
+        return 0, summary, None
 
 
 def _state(text: str) -> tuple[float, float, float]:
@@ -264,7 +298,18 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     parser.add_argument("--enable-at", type=finite_float, default=20.0, help="sim time of the enable call, s")
     parser.add_argument("--params", metavar="FILE.yaml", help="a --ros-args --params-file for the nodes")
     parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
-    parser.add_argument("--window", type=int, default=DEFAULT_WINDOW, help="steps the master may run ahead")
+    parser.add_argument(
+        "--window",
+        type=positive_int,
+        default=DEFAULT_WINDOW,
+        help=f"steps the master may run ahead of the slave (default {DEFAULT_WINDOW})",
+    )
+    parser.add_argument(
+        "--lead",
+        type=int,
+        default=DEFAULT_LEAD,
+        help=f"real time: steps M_k is published before t_k (default {DEFAULT_LEAD}), < window",
+    )
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
@@ -280,6 +325,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         rtf=args.rtf,
         enable_at=args.enable_at,
         window=args.window,
+        lead=args.lead,
         params_file=args.params,
         record_dir=args.record,
         master_x0=args.master_x0,

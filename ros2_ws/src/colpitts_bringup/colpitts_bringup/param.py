@@ -11,6 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.node import Node
+
+from colpitts_core.cli_support import ArgumentParser, finite_float, run
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -25,10 +29,6 @@ from colpitts_graph.params import (
     set_parameters_atomically,
     wait_for_node_parameters,
 )
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.node import Node
-
-from colpitts_core.cli_support import ArgumentParser, finite_float, run
 
 PROG = "colpitts_bringup.param"
 DEFAULT_TIMEOUT_S = 5.0

@@ -68,8 +68,41 @@ def enable_timeline(record: RunRecord) -> list[dict]:
     ]
 
 
+def timing_stats(
+    *, t0: float, master_published: np.ndarray, slave_published: np.ndarray, dt: float, rtf: float
+) -> dict:
+    """Rate, overruns and latency of a run of N steps from the nodes' publish times (one monotonic clock).
+
+    Parameters
+    ----------
+    t0 : float
+        When the master started (the release of step 0).
+    master_published, slave_published : ndarray, shape (N+1,)
+        When M_k and S_k were published.
+    dt, rtf : float
+        Step and real-time factor: step k is released at t0 + k dt / rtf and due at t0 + (k + 1) dt / rtf,
+        finished when S_{k+1} is published. Its latency is that time minus the publication of M_k.
+    """
+    finished = slave_published[1:]
+    latency_ms = 1e3 * (finished - master_published[:-1])
+    n = len(finished)
+    wall = float(finished[-1] - t0) if n else 0.0
+    overruns = None
+    if rtf > 0:
+        overruns = int(np.count_nonzero(finished > t0 + np.arange(1, n + 1) * dt / rtf))
+    return {
+        "achieved_rate_hz": n / wall if wall > 0 else None,
+        "wall_time_s": wall,
+        "rtf": rtf,
+        "overruns": overruns,
+        "latency_ms_p50": float(np.percentile(latency_ms, 50)) if n else None,
+        "latency_ms_p99": float(np.percentile(latency_ms, 99)) if n else None,
+        "latency_ms_max": float(latency_ms.max()) if n else None,
+    }
+
+
 def summarize(record: RunRecord, *, stats: dict, bag: str | None) -> dict:
-    """The run summary: the scheme's figures from ``record``, the timing ones from the master's ``stats``."""
+    """The run summary: the scheme's figures from ``record``, the timing ones from ``timing_stats``."""
     k_on = enable_step(record)
     error = record.master[-1] - record.slave[-1]
     return {

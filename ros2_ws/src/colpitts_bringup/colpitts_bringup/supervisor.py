@@ -30,8 +30,6 @@ from colpitts_graph.topics import (
 )
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
-MASTER_STATS_SERVICE = f"/{MASTER_NODE}/stats"
-
 
 def expected_endpoints(*, recording: bool) -> dict[str, tuple[set[str], set[str]]]:
     """topic -> (publisher node names, subscriber node names) the run needs before it starts."""
@@ -67,7 +65,6 @@ class SupervisorNode(Node):
         ]
         self.master_start = self.create_client(Trigger, MASTER_START_SERVICE)
         self.slave_start = self.create_client(Trigger, SLAVE_START_SERVICE)
-        self.master_stats = self.create_client(Trigger, MASTER_STATS_SERVICE)
         self.enable = self.create_client(SetBool, ENABLE_SERVICE)
 
     def on_master(self, msg: OscillatorState) -> None:
@@ -93,7 +90,7 @@ class SupervisorNode(Node):
 
     def connection_gap(self) -> str | None:
         """What is still missing before the run can start, or None when the graph is connected."""
-        for client in (self.master_start, self.slave_start, self.master_stats, self.enable):
+        for client in (self.master_start, self.slave_start, self.enable):
             if not client.service_is_ready():
                 return f"service {client.srv_name} not available"
         for topic, (publishers, subscribers) in self._endpoints.items():

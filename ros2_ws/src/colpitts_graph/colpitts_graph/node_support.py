@@ -8,15 +8,18 @@ launcher sees the node die and ends the run with a non-zero exit.
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import time
 from collections.abc import Callable
 
+import numpy as np
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from colpitts_graph.spinner import Spinner
@@ -68,6 +71,34 @@ def connection_gap(
     return None
 
 
+class PublishLog:
+    """``time.perf_counter()`` (CLOCK_MONOTONIC, one clock for every process of the machine) of each message
+    a node publishes, written as .npz at shutdown to the node's ``timing_file`` parameter ('' = not kept).
+
+    The launcher compares the master's and the slave's logs: latency and overruns on one clock, no extra hop.
+    """
+
+    def __init__(self, node: Node) -> None:
+        node.declare_parameter(
+            "timing_file",
+            "",
+            ParameterDescriptor(
+                description="Where to write the publish times (.npz) at shutdown; empty: not kept.", read_only=True
+            ),
+        )
+        self.path = node.get_parameter("timing_file").value
+        self.published: list[float] = []
+
+    def mark(self) -> None:
+        """Record the publish time of the message about to be published."""
+        self.published.append(time.perf_counter())
+
+    def write(self, **extra: float) -> None:
+        """Write ``published`` (and ``extra`` scalars) to the timing file, if one was given."""
+        if self.path:
+            np.savez(self.path, published=np.asarray(self.published), **extra)
+
+
 def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[float, float, float]) -> OscillatorState:
     """Fill ``msg`` with the state at step ``step`` (t = step * dt, stamped with that sim time)."""
     t = step * dt
@@ -80,14 +111,19 @@ def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[fl
 
 
 def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
-    """The ``main`` of a ring node: init, construct, spin until Ctrl-C, shutdown or a fault; the exit status.
+    """The ``main`` of a ring node: init, construct, spin until SIGINT/SIGTERM or a fault; the exit status.
 
     The node is spun by a ``Spinner``; a node with ``next_deadline()`` and ``on_deadline()`` methods
     is woken at those times (the master's pacing).
 
     A bad parameter (range, type, an inadmissible value) is one line on stderr and exit status 2.
     """
-    rclpy.init(args=args)
+    # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
+    # spin loop polls ends the node between two messages instead.
+    stop_requested = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = make_node()
     except (ValueError, ParameterException) as error:
@@ -99,9 +135,7 @@ def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
     )
     status = 0
     try:
-        spinner.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spinner.spin(stop=lambda: bool(stop_requested))
     except NonFiniteError as error:
         node.get_logger().error(str(error))
         status = FAULT_EXIT_STATUS

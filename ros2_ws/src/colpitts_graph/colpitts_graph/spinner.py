@@ -11,8 +11,9 @@ and futures work exactly as with ``rclpy.spin``.
 
 Limits: the node's entities must all exist when the ``Spinner`` is made
 (timers and guard conditions are not waited on: a node that needs a periodic
-wakeup passes ``deadline``/``on_deadline`` instead); QoS event handlers run
-only when the fallback executor runs. This uses rclpy's wait-set binding
+wakeup passes ``deadline``/``on_deadline`` instead); QoS event handlers and
+executor tasks (e.g. a future's done-callbacks) run only when the fallback
+executor runs, so callers poll ``future.done()`` instead. This uses rclpy's wait-set binding
 (``rclpy.impl.implementation_singleton``), the one the executors use.
 """
 
@@ -92,7 +93,7 @@ class Spinner:
         if other:
             self.executor.spin_once(timeout_sec=0)
 
-    def spin(self, poll_s: float = 0.1) -> None:
-        """Spin until the context is shut down (Ctrl-C)."""
-        while rclpy.ok(context=self.node.context):
+    def spin(self, *, stop: Callable[[], bool], poll_s: float = 0.1) -> None:
+        """Spin until ``stop()`` is true (checked at least every ``poll_s``) or the context is shut down."""
+        while not stop() and rclpy.ok(context=self.node.context):
             self.spin_once(poll_s)

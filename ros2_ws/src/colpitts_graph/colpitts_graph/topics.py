@@ -40,6 +40,8 @@ PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
 # The master may publish step k only once the slave has published step k - DEFAULT_WINDOW + 1.
 DEFAULT_WINDOW = 32
+# In real time the master publishes M_k (and /clock t_k) this many steps before t_k (see colpitts_master).
+DEFAULT_LEAD = 2
 RING_DEPTH = 1000
 
 RING_QOS = QoSProfile(

@@ -3,15 +3,15 @@
 It advances the free oscillator (u = 0) one RK4 step of h = 1 / rate_hz per
 step, publishes M_k on /master/state and t_k on /clock. It depends on nobody,
 so it runs ahead of the slave by at most ``window`` steps (pipelining), gated
-by the slave states it receives. With rtf > 0, step k is published at its
-deadline t0 + k h / rtf; step k is finished when S_{k+1} arrives, an overrun
-if that is after t0 + (k + 1) h / rtf. The latency of step k is the time from
-publishing M_k to receiving S_{k+1}, both read on this process's monotonic clock.
+by the slave states it receives. With rtf > 0, step k is released at
+t0 + (k - lead) h / rtf (the spinner wakes the node then): ``lead`` steps
+early, so that the ring has lead + 1 periods to finish step k (publish
+S_{k+1}) by its deadline t0 + (k + 1) h / rtf; with rtf = 0 as soon as the
+window allows. The publish times go to the ``timing_file`` at shutdown.
 """
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
@@ -22,10 +22,18 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
-from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run, state_message
+from colpitts_graph.node_support import (
+    PublishLog,
+    check_finite,
+    connection_gap,
+    declare_min_subscribers,
+    run,
+    state_message,
+)
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
+    DEFAULT_LEAD,
     DEFAULT_WINDOW,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
@@ -36,21 +44,6 @@ from colpitts_graph.topics import (
 from colpitts_msgs.msg import OscillatorState
 
 _MAX_STEPS = 2**40
-
-
-def run_statistics(*, steps_done: int, latencies_s: list[float], overruns: int, wall_s: float, rtf: float) -> dict:
-    """Summary of a run as the stats service reports it; ``latencies_s`` one per finished step, in seconds."""
-    lat_ms = 1e3 * np.asarray(latencies_s)
-    return {
-        "steps": steps_done,
-        "wall_time_s": wall_s,
-        "achieved_rate_hz": steps_done / wall_s if wall_s > 0 else None,
-        "rtf": rtf,
-        "overruns": overruns if rtf > 0 else None,
-        "latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
-        "latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
-        "latency_ms_max": float(lat_ms.max()) if lat_ms.size else None,
-    }
 
 
 class MasterNode(Node):
@@ -95,6 +88,16 @@ class MasterNode(Node):
             ),
         )
         self.declare_parameter(
+            "lead",
+            DEFAULT_LEAD,
+            ParameterDescriptor(
+                description="With rtf > 0: how many steps ahead of real time M_k (and /clock) are published, "
+                "< window; the pipelining slack of the real-time deadline.",
+                integer_range=[IntegerRange(from_value=0, to_value=RING_DEPTH // 2 - 1)],
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
             "initial_state",
             list(MASTER_X0),
             ParameterDescriptor(description="Master state (x, y, z) at t = 0.", read_only=True),
@@ -104,6 +107,9 @@ class MasterNode(Node):
         self._rtf = self.get_parameter("rtf").value
         self._last = self.get_parameter("steps").value or _MAX_STEPS
         self._window = self.get_parameter("window").value
+        self._lead = self.get_parameter("lead").value
+        if self._lead >= self._window:
+            raise ValueError(f"lead = {self._lead} must be < window = {self._window}")
         x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
         if len(x0) != 3:
             raise ValueError(f"initial_state must have 3 components, got {len(x0)}")
@@ -114,19 +120,14 @@ class MasterNode(Node):
         self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
         self._slave_sub = self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
         self.create_service(Trigger, "~/start", self.on_start)
-        self.create_service(Trigger, "~/stats", self.on_stats)
         self._msg = OscillatorState()
         self._msg.header.frame_id = "master"
-        self._clock = Clock()
+        self._clock_msg = Clock()
 
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
         self._t0: float | None = None
-        self._t_done: float | None = None
-        # Publish times of the steps in flight (at most `window` of them), indexed k % RING_DEPTH.
-        self._published_at = np.zeros(RING_DEPTH)
-        self._latency: list[float] = []
-        self._overruns = 0
+        self._log = PublishLog(self)
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""
@@ -140,21 +141,13 @@ class MasterNode(Node):
         self._t0 = time.perf_counter()
         self._publish_due()
         response.success = True
-        response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}"
+        response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}, lead = {self._lead}"
         self.get_logger().info(response.message)
         return response
 
     def on_slave_state(self, msg: OscillatorState) -> None:
-        """S_k arrived: step k - 1 is finished; the window moves on."""
-        now = time.perf_counter()
-        k = msg.step
-        self._slave_step = k
-        if 1 <= k <= self._last and k - 1 < self._next:
-            self._latency.append(now - self._published_at[(k - 1) % RING_DEPTH])
-            if self._rtf > 0.0 and now > self._t0 + k * self._h / self._rtf:
-                self._overruns += 1
-            if k == self._last:
-                self._t_done = now
+        """S_k arrived: the window moves on."""
+        self._slave_step = msg.step
         self._publish_due()
 
     def _publish_due(self) -> None:
@@ -163,15 +156,15 @@ class MasterNode(Node):
             return
         limit = min(self._last, self._slave_step + self._window)
         if self._rtf > 0.0:
-            due = int((time.perf_counter() - self._t0) * self._rtf / self._h)
+            due = int((time.perf_counter() - self._t0) * self._rtf / self._h) + self._lead
             limit = min(limit, due)
         a, b, c, d, e = self._params
         while self._next <= limit:
             k = self._next
             state_message(self._msg, step=k, dt=self._h, state=self._state)
-            self._clock.clock = self._msg.header.stamp
-            self._clock_pub.publish(self._clock)
-            self._published_at[k % RING_DEPTH] = time.perf_counter()
+            self._clock_msg.clock = self._msg.header.stamp
+            self._clock_pub.publish(self._clock_msg)
+            self._log.mark()  # before publishing: a run counts as complete once its messages were received
             self._state_pub.publish(self._msg)
             self._next = k + 1
             if k < self._last:
@@ -182,23 +175,16 @@ class MasterNode(Node):
         """When the next step is due in real time (perf_counter seconds); None if not paced or not waiting on time."""
         if self._t0 is None or self._rtf == 0.0 or self._next > min(self._last, self._slave_step + self._window):
             return None
-        return self._t0 + self._next * self._h / self._rtf
+        return self._t0 + (self._next - self._lead) * self._h / self._rtf
 
     def on_deadline(self) -> None:
         """The spinner's wakeup at a step's deadline."""
         self._publish_due()
 
-    def on_stats(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        """The run's statistics as one JSON object in ``message`` (success once the last step finished)."""
-        done = max(0, min(self._slave_step, self._last))
-        end = self._t_done or time.perf_counter()
-        wall = end - self._t0 if self._t0 is not None else 0.0
-        stats = run_statistics(
-            steps_done=done, latencies_s=self._latency, overruns=self._overruns, wall_s=wall, rtf=self._rtf
-        )
-        response.success = self._t_done is not None
-        response.message = json.dumps(stats)
-        return response
+    def destroy_node(self) -> None:
+        """Write the publish times (and the start time t0 of step 0's deadline) before going."""
+        self._log.write(t0=self._t0 if self._t0 is not None else np.nan)
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -13,7 +13,14 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
 from colpitts_core.stepper import rk4_step
-from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run, state_message
+from colpitts_graph.node_support import (
+    PublishLog,
+    check_finite,
+    connection_gap,
+    declare_min_subscribers,
+    run,
+    state_message,
+)
 from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -51,6 +58,7 @@ class SlaveNode(Node):
         self.create_service(Trigger, "~/start", self.on_start)
         self._msg = OscillatorState()
         self._msg.header.frame_id = "slave"
+        self._log = PublishLog(self)
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
@@ -77,7 +85,14 @@ class SlaveNode(Node):
         self._publish()
 
     def _publish(self) -> None:
-        self._pub.publish(state_message(self._msg, step=self._step, dt=self._h, state=self._state))
+        state_message(self._msg, step=self._step, dt=self._h, state=self._state)
+        self._log.mark()  # before publishing: a run counts as complete once its messages were received
+        self._pub.publish(self._msg)
+
+    def destroy_node(self) -> None:
+        """Write the publish times before going."""
+        self._log.write()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
