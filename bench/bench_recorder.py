@@ -47,23 +47,12 @@ def bench_writer(tmp: Path) -> None:
         print(f"{'  ' + compression:<28} {N_WRITE:>8} {N_WRITE / elapsed:>10.0f} {size / N_WRITE:>10.1f}")
 
 
-def _call(node, executor, client, request, timeout=30.0):
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done():
-        if time.monotonic() > deadline:
-            raise TimeoutError(client.srv_name)
-        executor.spin_once(timeout_sec=0.05)
-    return future.result()
-
-
 def bench_recorder_node(tmp: Path) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from std_srvs.srv import Trigger
 
-    from colpitts_graph.topics import RECORDER_NODE, RING_QOS
+    from colpitts_graph.topics import RING_QOS
     from colpitts_msgs.msg import OscillatorState
     from colpitts_recorder.metadata import read_metadata
 
@@ -73,7 +62,6 @@ def bench_recorder_node(tmp: Path) -> None:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     publisher = node.create_publisher(OscillatorState, "/master/state", RING_QOS)
-    ready = node.create_client(Trigger, f"/{RECORDER_NODE}/ready")
     try:
         for rate in PACED_RATES:
             bag = tmp / f"paced_{rate}"
@@ -82,13 +70,13 @@ def bench_recorder_node(tmp: Path) -> None:
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )
+            # Only /master/state has a publisher here, so ~/ready (all topics) would not turn true:
+            # wait for this publisher's side of the match, the one that decides delivery.
             deadline = time.monotonic() + 60
-            while not (ready.service_is_ready() and publisher.get_subscription_count() >= 1):
+            while publisher.get_subscription_count() < 1:
                 executor.spin_once(timeout_sec=0.05)
                 if time.monotonic() > deadline:
                     raise TimeoutError("recorder not matched")
-            while not _call(node, executor, ready, Trigger.Request()).success:
-                time.sleep(0.05)
             n = int(rate * PACED_SECONDS)
             msg = OscillatorState()
             start = time.perf_counter()
