@@ -211,6 +211,26 @@ class Run:
             timeout_s=SERVICE_TIMEOUT_S,
             what=lambda: "no response from the enable service",
         )
+        if node.recorder_counts is not None:
+            self.wait_for_recorder()
+
+    def wait_for_recorder(self) -> None:
+        """Keep the publishers alive until the recorder wrote every step: an exiting publisher takes its
+        unacknowledged samples along. RunError if the recorder makes no progress for ``STALL_TIMEOUT_S``."""
+        expected, node = self.node.recorder_expected(), self.node
+        last, progress_at = None, time.monotonic()
+        while True:
+            counts = json.loads(
+                self.call_until_success(node.recorder_counts, Trigger.Request(), timeout_s=SERVICE_TIMEOUT_S).message
+            )
+            missing = {topic: n - counts.get(topic, 0) for topic, n in expected.items() if counts.get(topic, 0) < n}
+            if not missing:
+                return
+            if counts != last:
+                last, progress_at = counts, time.monotonic()
+            elif time.monotonic() - progress_at > STALL_TIMEOUT_S:
+                raise RunError(f"the recorder is missing messages: {missing}")
+            self.pause(0.05)
 
 
 def recorder_available() -> bool:

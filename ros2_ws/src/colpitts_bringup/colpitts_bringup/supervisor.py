@@ -21,6 +21,7 @@ from colpitts_graph.topics import (
     MASTER_START_SERVICE,
     MASTER_STATE_TOPIC,
     PARAMETER_EVENTS_TOPIC,
+    RECORDER_COUNTS_SERVICE,
     RECORDER_NODE,
     RING_QOS,
     SLAVE_NODE,
@@ -66,6 +67,7 @@ class SupervisorNode(Node):
         self.master_start = self.create_client(Trigger, MASTER_START_SERVICE)
         self.slave_start = self.create_client(Trigger, SLAVE_START_SERVICE)
         self.enable = self.create_client(SetBool, ENABLE_SERVICE)
+        self.recorder_counts = self.create_client(Trigger, RECORDER_COUNTS_SERVICE) if recording else None
 
     def on_master(self, msg: OscillatorState) -> None:
         if msg.step <= self.n_steps:
@@ -90,7 +92,8 @@ class SupervisorNode(Node):
 
     def connection_gap(self) -> str | None:
         """What is still missing before the run can start, or None when the graph is connected."""
-        for client in (self.master_start, self.slave_start, self.enable):
+        clients = [self.master_start, self.slave_start, self.enable]
+        for client in clients + ([self.recorder_counts] if self.recorder_counts is not None else []):
             if not client.service_is_ready():
                 return f"service {client.srv_name} not available"
         for topic, (publishers, subscribers) in self._endpoints.items():
@@ -103,6 +106,11 @@ class SupervisorNode(Node):
             if sub.get_publisher_count() < 1:
                 return f"{sub.topic_name}: publisher not matched yet"
         return None
+
+    def recorder_expected(self) -> dict[str, int]:
+        """Messages the recorder must have written before the ring may stop: all steps 0..N."""
+        n = self.n_steps
+        return {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
 
     def record(self) -> RunRecord:
         """The arrays received (copies), with NaN where a message is missing."""

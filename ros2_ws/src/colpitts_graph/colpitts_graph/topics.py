@@ -31,6 +31,7 @@ PARAMETER_EVENTS_TOPIC = "/parameter_events"
 ENABLE_SERVICE = f"/{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
 MASTER_START_SERVICE = f"/{MASTER_NODE}/start"  # std_srvs/srv/Trigger
 SLAVE_START_SERVICE = f"/{SLAVE_NODE}/start"  # std_srvs/srv/Trigger
+RECORDER_COUNTS_SERVICE = f"/{RECORDER_NODE}/counts"  # std_srvs/srv/Trigger, JSON {topic: messages written}
 
 # Message types as ROS type strings (the recorder writes them into the bag).
 OSCILLATOR_STATE_TYPE = "colpitts_msgs/msg/OscillatorState"
