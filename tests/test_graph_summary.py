@@ -1,0 +1,82 @@
+"""The launcher's summary arithmetic (pure functions, no ROS): timelines, timing figures, text."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from colpitts_bringup.summary import (
+    RunRecord,
+    changes,
+    enable_step,
+    enable_timeline,
+    format_text,
+    gains_timeline,
+    summarize,
+    timing_stats,
+)
+from colpitts_core.cost import tss
+
+
+def _record(n: int = 6) -> RunRecord:
+    rng = np.random.default_rng(0)
+    gains = np.tile([0.1, 0.0, 2.0], (n, 1))
+    gains[4:, 2] = 3.0
+    enabled = np.array([False, False, True, True, True, False])[:n]
+    return RunRecord(
+        dt=0.5,
+        master=rng.normal(size=(n + 1, 3)),
+        slave=rng.normal(size=(n + 1, 3)),
+        u=rng.normal(size=n) * enabled,
+        enabled=enabled,
+        gains=gains,
+    )
+
+
+def test_changes_lists_step_zero_and_every_switch():
+    assert changes(np.array([1, 1, 2, 2, 1])).tolist() == [0, 2, 4]
+    assert changes(np.zeros((3, 2))).tolist() == [0]
+    assert changes(np.zeros(0)).tolist() == []
+
+
+def test_timelines_and_enable_step():
+    record = _record()
+    assert enable_step(record) == 2
+    assert gains_timeline(record) == [
+        {"step": 0, "t": 0.0, "k1": 0.1, "k2": 0.0, "k3": 2.0},
+        {"step": 4, "t": 2.0, "k1": 0.1, "k2": 0.0, "k3": 3.0},
+    ]
+    assert [(e["step"], e["enabled"]) for e in enable_timeline(record)] == [(0, False), (2, True), (5, False)]
+
+
+def test_summary_tss_is_the_cores_from_the_enable_step():
+    record = _record()
+    summary = summarize(record, stats={"rtf": 1.0}, bag="/x")
+    assert summary["tss_after_enable"] == tss(record.master, record.slave, dt=0.5, start_step=2)
+    assert summary["final_error_norm"] == pytest.approx(np.linalg.norm(record.master[-1] - record.slave[-1]))
+    assert summary["bag"] == "/x" and summary["steps"] == 6
+    never = RunRecord(
+        dt=0.5,
+        master=record.master,
+        slave=record.slave,
+        u=0 * record.u,
+        enabled=np.zeros(6, dtype=bool),
+        gains=record.gains,
+    )
+    assert summarize(never, stats={}, bag=None)["tss_after_enable"] is None
+    assert "enable_step        -" in format_text(summarize(never, stats={}, bag=None))
+
+
+def test_timing_counts_overruns_against_each_steps_deadline():
+    # 4 steps of 1 ms at rtf 1 from t0 = 10 s; S_{k+1} due at 10 + (k + 1) ms.
+    t0, h = 10.0, 1e-3
+    master = t0 + h * np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    slave = t0 + h * np.array([-0.5, 0.5, 2.5, 2.9, 3.8])  # step 1 (S_2 at 2.5 ms) late, the others on time
+    stats = timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=1.0)
+    assert stats["overruns"] == 1
+    assert stats["latency_ms_p50"] == pytest.approx(np.median([0.5, 1.5, 0.9, 0.8]))
+    assert stats["latency_ms_max"] == pytest.approx(1.5)
+    assert stats["achieved_rate_hz"] == pytest.approx(4 / 3.8e-3)
+    # At half speed the deadlines are twice as far apart: nothing late.
+    assert timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=0.5)["overruns"] == 0
+    assert timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=0.0)["overruns"] is None
