@@ -11,6 +11,7 @@ Figures are provisional on a shared machine; compare rows of one run.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -20,7 +21,7 @@ import time
 from pathlib import Path
 
 N_WRITE = 200_000
-PACED_RATES = (2_000, 5_000, 10_000, 20_000)
+PACED_RATES = (2_000, 5_000, 10_000, 20_000, 40_000)
 PACED_SECONDS = 2.0
 GRAPH_SECONDS = 5.0
 
@@ -48,6 +49,7 @@ def bench_writer(tmp: Path) -> None:
 
 
 def bench_recorder_node(tmp: Path) -> None:
+    """Paced publishing into the recorder process; its CPU per message from wait4's rusage."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -56,41 +58,47 @@ def bench_recorder_node(tmp: Path) -> None:
     from colpitts_msgs.msg import OscillatorState
     from colpitts_recorder.metadata import read_metadata
 
-    print(f"\n{'recorder over DDS (paced)':<28} {'rate':>8} {'sent':>8} {'recorded':>9} {'lost':>6}")
+    print(f"\n{'recorder over DDS (paced)':<28} {'rate':>8} {'sent':>8} {'recorded':>9} {'lost':>6} {'cpu us/msg':>11}")
     rclpy.init()
     node = Node("bench_recorder_feeder")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     publisher = node.create_publisher(OscillatorState, "/master/state", RING_QOS)
-    try:
-        for rate in PACED_RATES:
-            bag = tmp / f"paced_{rate}"
-            recorder = subprocess.Popen(
-                [sys.executable, "-m", "colpitts_recorder", str(bag)],
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-            # Only /master/state has a publisher here, so ~/ready (all topics) would not turn true:
-            # wait for this publisher's side of the match, the one that decides delivery.
-            deadline = time.monotonic() + 60
-            while publisher.get_subscription_count() < 1:
-                executor.spin_once(timeout_sec=0.05)
-                if time.monotonic() > deadline:
-                    raise TimeoutError("recorder not matched")
-            n = int(rate * PACED_SECONDS)
-            msg = OscillatorState()
-            start = time.perf_counter()
-            for k in range(n):
-                target = start + k / rate
-                while time.perf_counter() < target:
-                    pass
-                msg.step = k
+
+    def record(bag: Path, rate: int) -> tuple[int, int, float]:
+        """(sent, recorded, recorder CPU seconds) for PACED_SECONDS at ``rate`` msgs/s."""
+        recorder = subprocess.Popen(
+            [sys.executable, "-m", "colpitts_recorder", str(bag)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+        # Only /master/state has a publisher here, so ~/ready (all topics) would not turn true:
+        # wait for this publisher's side of the match, the one that decides delivery.
+        deadline = time.monotonic() + 60
+        while publisher.get_subscription_count() < 1:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise TimeoutError("recorder not matched")
+        n = int(rate * PACED_SECONDS)
+        msg = OscillatorState()
+        start, sent = time.perf_counter(), 0
+        while sent < n:  # 10 ms slots: publish what is due, then sleep (leave the CPU to the recorder)
+            due = min(n, int((time.perf_counter() - start) * rate) + 1)
+            while sent < due:
+                msg.step = sent
                 publisher.publish(msg)
-            publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-            recorder.send_signal(signal.SIGINT)
-            recorder.wait(timeout=60)
-            recorded = next(t.message_count for t in read_metadata(bag).topics if t.name == "/master/state")
-            print(f"{'':<28} {rate:>8} {n:>8} {recorded:>9} {n - recorded:>6}")
+                sent += 1
+            time.sleep(0.01)
+        publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        recorder.send_signal(signal.SIGINT)
+        _, _, usage = os.wait4(recorder.pid, 0)
+        recorded = next(t.message_count for t in read_metadata(bag).topics if t.name == "/master/state")
+        return n, recorded, usage.ru_utime + usage.ru_stime
+
+    try:
+        _, _, idle_cpu = record(tmp / "paced_idle", 0)  # start-up and shutdown CPU, subtracted below
+        for rate in PACED_RATES:
+            n, recorded, cpu = record(tmp / f"paced_{rate}", rate)
+            per_message = (cpu - idle_cpu) / max(recorded, 1) * 1e6
+            print(f"{'':<28} {rate:>8} {n:>8} {recorded:>9} {n - recorded:>6} {per_message:>11.0f}")
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
