@@ -154,7 +154,7 @@ class MasterNode(Node):
         """Publish every step that is due (its deadline passed, or at once with rtf = 0) and inside the window."""
         if self._t0 is None:
             return
-        limit = min(self._last, self._slave_step + self._window)
+        limit = self._window_end()
         if self._rtf > 0.0:
             due = int((time.perf_counter() - self._t0) * self._rtf / self._h) + self._lead
             limit = min(limit, due)
@@ -171,9 +171,13 @@ class MasterNode(Node):
                 self._state = rk4_step(*self._state, 0.0, self._h, a, b, c, d, e)
                 check_finite("master state", k + 1, self._state)
 
+    def _window_end(self) -> int:
+        """The last step the master may publish now: ``window`` steps past the slave, at most N."""
+        return min(self._last, self._slave_step + self._window)
+
     def next_deadline(self) -> float | None:
         """When the next step is due in real time (perf_counter seconds); None if not paced or not waiting on time."""
-        if self._t0 is None or self._rtf == 0.0 or self._next > min(self._last, self._slave_step + self._window):
+        if self._t0 is None or self._rtf == 0.0 or self._next > self._window_end():
             return None
         return self._t0 + (self._next - self._lead) * self._h / self._rtf
 
