@@ -111,8 +111,8 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
-def test_a_killed_node_ends_the_run_naming_it(tmp_path):
-    log = tmp_path / "launcher.err"
+def _start_long_run(log: Path) -> tuple[subprocess.Popen, dict[int, str]]:
+    """A long real-time run; returns once the master has started, with the node processes (pid -> command)."""
     with log.open("w") as stderr:
         launcher = subprocess.Popen(
             [sys.executable, "-m", "colpitts_bringup", "--duration", "600", "--rtf", "1", "--enable-at", "1"],
@@ -120,13 +120,18 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path):
             stderr=stderr,
             text=True,
         )
+    deadline = time.monotonic() + 120
+    while "started: h =" not in log.read_text():  # the master's log line: the run is on
+        assert launcher.poll() is None, log.read_text()[-3000:]
+        assert time.monotonic() < deadline, "the run did not start"
+        time.sleep(0.1)
+    return launcher, {pid: _cmdline(pid) for pid in _children(launcher.pid)}
+
+
+def test_a_killed_node_ends_the_run_naming_it(tmp_path):
+    log = tmp_path / "launcher.err"
+    launcher, children = _start_long_run(log)
     try:
-        deadline = time.monotonic() + 120
-        while "started: h =" not in log.read_text():  # the master's log line: the run is on
-            assert launcher.poll() is None, log.read_text()[-3000:]
-            assert time.monotonic() < deadline, "the run did not start"
-            time.sleep(0.1)
-        children = {pid: _cmdline(pid) for pid in _children(launcher.pid)}
         slave = next(pid for pid, cmd in children.items() if "-m colpitts_slave" in cmd)
         os.kill(slave, signal.SIGKILL)
         killed_at = time.monotonic()
@@ -141,6 +146,22 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path):
     assert "Traceback" not in err
     assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
     assert launcher.stdout.read() == ""  # no summary of a broken run
+
+
+def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+    log = tmp_path / "launcher.err"
+    launcher, children = _start_long_run(log)
+    try:
+        assert len(children) == 3
+        launcher.send_signal(signal.SIGINT)
+        launcher.wait(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    err = log.read_text()
+    assert launcher.returncode == 130 and "colpitts_bringup: error: interrupted" in err
+    assert "Traceback" not in err
+    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
 
 
 def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path):

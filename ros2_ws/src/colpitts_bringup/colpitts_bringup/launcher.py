@@ -242,7 +242,7 @@ def recorder_available() -> bool:
 
 
 def _interrupt(signum: int, frame: object) -> None:
-    """SIGTERM ends the launcher like Ctrl-C: the nodes are stopped in order."""
+    """SIGINT (Ctrl-C) or SIGTERM: stop the nodes in order, exit 130."""
     raise KeyboardInterrupt
 
 
@@ -261,7 +261,8 @@ def read_timing(timing_dir: Path, config: RunConfig) -> dict:
 
 def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dict | None, str | None]:
     """Run the graph once: (exit status, summary or None, error message or None)."""
-    signal.signal(signal.SIGTERM, _interrupt)
+    for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
+        signal.signal(sig, _interrupt)
     with tempfile.TemporaryDirectory(prefix="colpitts_timing_") as tmp:
         timing_dir = Path(tmp)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
