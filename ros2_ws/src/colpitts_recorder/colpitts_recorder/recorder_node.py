@@ -37,7 +37,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
@@ -60,6 +60,25 @@ def message_class(type_name: str) -> type:
         raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
 
 
+def keep_all(qos: QoSProfile) -> QoSProfile:
+    """``qos`` with KEEP_ALL history (history does not affect matching).
+
+    A reliable reader acknowledges a sample when the middleware has it in the
+    reader's queue, not when this node takes it; with keep-last N a backlog of
+    N untaken samples would push out the oldest, acknowledged ones. Keep-all
+    lets the queue absorb a slow spell of this (Python) node instead.
+    """
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=qos.reliability,
+        durability=qos.durability,
+        deadline=qos.deadline,
+        lifespan=qos.lifespan,
+        liveliness=qos.liveliness,
+        liveliness_lease_duration=qos.liveliness_lease_duration,
+    )
+
+
 class Recorder(Node):
     """Subscribe to ``topics`` (name -> (type, QoS)) and write every message to ``writer``."""
 
@@ -80,7 +99,7 @@ class Recorder(Node):
         for topic, (type_name, qos) in (topics or RECORDED_TOPICS).items():
             self._definitions[topic] = message_definition(type_name)
             self._by_topic[topic] = self.create_subscription(
-                message_class(type_name), topic, partial(self._on_message, topic), qos, raw=True
+                message_class(type_name), topic, partial(self._on_message, topic), keep_all(qos), raw=True
             )
         # Graph discovery (what a launcher sees) runs ahead of DDS matching: a publisher may be listed
         # before its messages reach this node. ~/ready answers true once every subscription is matched.
