@@ -5,7 +5,8 @@ nodes (plus the launcher's supervisor, which receives every message), no
 recorder, h = 1 ms. Latency: master publishes M_k -> slave publishes S_{k+1}
 (controller and slave in between), both read on CLOCK_MONOTONIC; an overrun is
 a step whose S_{k+1} was published after its deadline t0 + (k + 1) h. In real
-time the master releases M_k ``lead`` steps before t_k (pipelining slack).
+time the master releases M_k ``lead`` steps before t_k (pipelining slack); the
+FIFO row runs the nodes and the launcher under SCHED_FIFO priority 10 (``--priority``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ RUNS = [
     ("real time, lead 0", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "0"]),
     ("real time, lead 2", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "2"]),
     ("real time, lead 8", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "8"]),
+    ("real time, lead 2, FIFO", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--priority", "10"]),
 ]
 TARGETS = {"as fast as possible": ">= 1500 steps/s"} | {name: "1 kHz, 0 overruns" for name, _ in RUNS[1:]}
 
@@ -42,13 +44,13 @@ def _cell(value: object, fmt: str) -> str:
 
 def main() -> None:
     print(
-        f"{'run':<22} {'steps':>6} {'steps/s':>8} {'overruns':>9} {'lat p50 ms':>10} {'lat p99 ms':>10} "
+        f"{'run':<24} {'steps':>6} {'steps/s':>8} {'overruns':>9} {'lat p50 ms':>10} {'lat p99 ms':>10} "
         f"{'lat max ms':>10}  target"
     )
     for name, args in RUNS:
         s = launch(args)
         print(
-            f"{name:<22} {s['steps']:>6} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(s['overruns'], 'd'):>9} "
+            f"{name:<24} {s['steps']:>6} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(s['overruns'], 'd'):>9} "
             f"{_cell(s['latency_ms_p50'], '.3f'):>10} {_cell(s['latency_ms_p99'], '.3f'):>10} "
             f"{_cell(s['latency_ms_max'], '.3f'):>10}  {TARGETS[name]}"
         )

@@ -185,6 +185,8 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path):
         (["--params", "/no/such/file.yaml"], "no such file"),
         (["--slave-x0", "1,2"], "three comma-separated numbers"),
         (["--save-states", "/no/such/dir/s.npz"], "no such directory"),
+        (["--priority", "10", "--rtf", "0"], "--priority needs"),
+        (["--lead", "40"], "--lead < --window"),
         (["--bogus"], "unrecognized arguments"),
     ],
 )

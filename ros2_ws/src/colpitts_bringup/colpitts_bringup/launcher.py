@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import signal
 import sys
 import tempfile
@@ -27,7 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
-from colpitts_bringup.summary import format_text, save_states, summarize, timing_stats
+from colpitts_bringup.summary import format_text, missing_messages, save_states, summarize, timing_stats
 from colpitts_bringup.supervisor import SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
 from colpitts_core.scenario import Scenario
@@ -67,6 +68,7 @@ class RunConfig:
     enable_at: float = 20.0
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
+    priority: int = 0
     params_file: str | None = None
     record_dir: str | None = None
     master_x0: tuple[float, ...] | None = None
@@ -77,6 +79,11 @@ class RunConfig:
             raise ValueError(f"--rate must be > 0, got {self.rate_hz!r}")
         if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
             raise ValueError(f"need 0 <= --lead < --window <= {RING_DEPTH // 2}, got {self.lead} and {self.window}")
+        if self.priority and not (self.rtf > 0 and 1 <= self.priority <= 99):
+            raise ValueError(
+                "--priority needs 1..99 and --rtf > 0 (as fast as possible at real-time priority "
+                f"would starve the machine), got {self.priority} with rtf {self.rtf}"
+            )
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
@@ -111,9 +118,16 @@ def node_specs(config: RunConfig, *, timing_dir: Path) -> list[NodeSpec]:
     master = ("-p", f"rtf:={float(config.rtf)!r}", "-p", f"steps:={config.scenario.n_steps}")
     master += ("-p", f"window:={config.window}", "-p", f"lead:={config.lead}", "-p", master_timing)
     specs = [
-        NodeSpec(MASTER_NODE, "colpitts_master", ros_args(MASTER_STATE_TOPIC, config.master_x0, *master)),
-        NodeSpec(SLAVE_NODE, "colpitts_slave", ros_args(SLAVE_STATE_TOPIC, config.slave_x0, "-p", slave_timing)),
-        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ros_args(CONTROL_TOPIC, None)),
+        NodeSpec(
+            MASTER_NODE, "colpitts_master", ros_args(MASTER_STATE_TOPIC, config.master_x0, *master), config.priority
+        ),
+        NodeSpec(
+            SLAVE_NODE,
+            "colpitts_slave",
+            ros_args(SLAVE_STATE_TOPIC, config.slave_x0, "-p", slave_timing),
+            config.priority,
+        ),
+        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ros_args(CONTROL_TOPIC, None), config.priority),
     ]
     if config.record_dir is not None:
         specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,)))
@@ -263,6 +277,8 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
     """Run the graph once: (exit status, summary or None, error message or None)."""
     for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
         signal.signal(sig, _interrupt)
+    if config.priority:  # before rclpy starts its threads, so that they inherit it: the supervisor must keep up
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
     with tempfile.TemporaryDirectory(prefix="colpitts_timing_") as tmp:
         timing_dir = Path(tmp)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -301,6 +317,9 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
         bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
         summary = summarize(record, stats=read_timing(timing_dir, config), bag=bag)
         summary["enable_response"] = run.enable_message
+        missing = missing_messages(record)
+        if missing:  # keep-last overflowed in the supervisor: the figures from the states are incomplete
+            return RUN_FAILED, summary, f"the supervisor missed messages (machine too busy?): {missing}"
         return 0, summary, None
 
 
@@ -331,6 +350,13 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         default=DEFAULT_LEAD,
         help=f"real time: steps M_k is published before t_k (default {DEFAULT_LEAD}), < window",
     )
+    parser.add_argument(
+        "--priority",
+        type=int,
+        default=0,
+        metavar="1..99",
+        help="real time only: run the ring nodes under SCHED_FIFO at this priority (needs the right)",
+    )
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
@@ -347,6 +373,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         enable_at=args.enable_at,
         window=args.window,
         lead=args.lead,
+        priority=args.priority,
         params_file=args.params,
         record_dir=args.record,
         master_x0=args.master_x0,

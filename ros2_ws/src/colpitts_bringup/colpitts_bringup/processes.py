@@ -8,6 +8,7 @@ stderr: the launcher's stdout carries only the summary.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -22,6 +23,7 @@ class NodeSpec:
     name: str
     module: str
     args: tuple[str, ...] = ()
+    fifo_priority: int = 0  # > 0: run under SCHED_FIFO at this priority (real-time runs on a busy machine)
 
 
 class NodeProcess:
@@ -32,6 +34,9 @@ class NodeProcess:
         self.popen = subprocess.Popen(
             [sys.executable, "-m", spec.module, *spec.args], stdout=sys.stderr, start_new_session=True
         )
+        if spec.fifo_priority > 0:
+            # Set at once, while the child is still starting Python: the DDS threads it creates later inherit it.
+            os.sched_setscheduler(self.popen.pid, os.SCHED_FIFO, os.sched_param(spec.fifo_priority))
 
     @property
     def name(self) -> str:

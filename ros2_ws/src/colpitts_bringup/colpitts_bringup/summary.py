@@ -39,6 +39,16 @@ class RunRecord:
         return np.arange(self.n_steps + 1) * self.dt
 
 
+def missing_messages(record: RunRecord) -> dict[str, int]:
+    """How many states or inputs the supervisor did not receive (NaN rows), per kind; empty if none."""
+    counts = {
+        "master": int(np.isnan(record.master).any(axis=1).sum()),
+        "slave": int(np.isnan(record.slave).any(axis=1).sum()),
+        "u": int(np.isnan(record.u).sum()),
+    }
+    return {kind: n for kind, n in counts.items() if n}
+
+
 def changes(values: np.ndarray) -> np.ndarray:
     """Indices k where ``values[k]`` differs from ``values[k-1]``, and 0; ``values`` of shape (N, ...)."""
     if len(values) == 0:
