@@ -20,10 +20,10 @@ from colpitts_graph.topics import (
     MASTER_NODE,
     MASTER_START_SERVICE,
     MASTER_STATE_TOPIC,
+    OBSERVER_QOS,
     PARAMETER_EVENTS_TOPIC,
     RECORDER_COUNTS_SERVICE,
     RECORDER_NODE,
-    RING_QOS,
     SLAVE_NODE,
     SLAVE_START_SERVICE,
     SLAVE_STATE_TOPIC,
@@ -60,9 +60,9 @@ class SupervisorNode(Node):
         self._gains = np.full((n_steps, 3), np.nan)
         self.master_step = self.slave_step = self.control_step = -1
         self._subs = [
-            self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master, RING_QOS),
-            self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave, RING_QOS),
-            self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS),
+            self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master, OBSERVER_QOS),
+            self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave, OBSERVER_QOS),
+            self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, OBSERVER_QOS),
         ]
         self.master_start = self.create_client(Trigger, MASTER_START_SERVICE)
         self.slave_start = self.create_client(Trigger, SLAVE_START_SERVICE)
