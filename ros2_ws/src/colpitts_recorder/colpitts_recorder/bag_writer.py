@@ -120,11 +120,6 @@ class BagWriter:
         )
         self._writer.start(profile=PROFILE, library=LIBRARY)
 
-    @property
-    def is_open(self) -> bool:
-        """Whether messages can still be written."""
-        return self._writer is not None
-
     def has_topic(self, name: str) -> bool:
         """Whether ``name`` has a channel already."""
         return name in self._topics

@@ -150,9 +150,9 @@ class Recorder(Node):
         offered = [qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
         self._writer.add_topic(topic, self._definitions[topic], offered_qos_profiles=offered)
 
-    def unmatched_topics(self, topics: Sequence[str] | None = None) -> list[str]:
-        """The subscribed ``topics`` (default all) without a matched publisher yet."""
-        return [t for t in (topics or self._by_topic) if self._by_topic[t].get_publisher_count() < 1]
+    def unmatched_topics(self) -> list[str]:
+        """The subscribed topics without a matched publisher yet."""
+        return [t for t, sub in self._by_topic.items() if sub.get_publisher_count() < 1]
 
     def _on_ready(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         missing = self.unmatched_topics()

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schema
+from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from colpitts_recorder.bag_writer import BagWriter, WriterOptions
@@ -34,7 +34,6 @@ class RecoverError(ValueError):
 class Salvage:
     """What a read of a possibly damaged ``.mcap`` gave: records in file order and how it ended."""
 
-    profile: str = ""
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: int = 0
@@ -76,9 +75,7 @@ def salvage_records(path: Path, salvage: Salvage) -> Iterator[tuple[Channel, Mes
                 else:
                     inner = [record]
                 for item in inner:
-                    if isinstance(item, Header):
-                        salvage.profile = item.profile
-                    elif isinstance(item, Schema):
+                    if isinstance(item, Schema):
                         salvage.schemas[item.id] = item
                     elif isinstance(item, Channel):
                         salvage.channels[item.id] = item
@@ -87,8 +84,8 @@ def salvage_records(path: Path, salvage: Salvage) -> Iterator[tuple[Channel, Mes
                         if channel is not None:
                             salvage.messages += 1
                             yield channel, item
-                    elif isinstance(item, (DataEnd, Footer)):
-                        salvage.complete = salvage.complete or isinstance(item, Footer)
+                    elif isinstance(item, Footer):
+                        salvage.complete = True
         except (McapError, struct.error, ValueError, EOFError, OSError, KeyError, IndexError) as error:
             # A torn or corrupt record: everything before it is kept.
             salvage.problem = (
