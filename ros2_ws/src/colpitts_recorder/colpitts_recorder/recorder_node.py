@@ -2,11 +2,13 @@
 
 Subscriptions are ``raw=True`` (the CDR bytes as they arrived, never decoded
 and re-encoded), reliable with the graph's depth (colpitts_graph.topics).
-Timestamps follow rosbag2's recorder (rosbag2_transport, Jazzy): with
-``use_sim_time`` (the default here, as the graph runs on /clock) the log time
-is the node clock's ``now()`` - the latest /clock seen - and without it the
-middleware's reception time; the publish time is the middleware's source
-timestamp (the publisher's wall clock) either way. A topic's channel is
+Timestamps follow rosbag2's recorder (rosbag2_transport, Jazzy): on sim time
+(the default here, as the graph runs on /clock) the log time is the node
+clock's ``now()`` - the latest /clock seen - and without it the middleware's
+reception time; the publish time is the middleware's source timestamp (the
+publisher's wall clock) either way. The sim clock is read from the /clock
+messages this node records (the value rclpy's time source would set), so
+/clock is not taken and decoded a second time by a time-source subscription. A topic's channel is
 created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
@@ -26,6 +28,7 @@ from __future__ import annotations
 import importlib
 import json
 import signal
+import struct
 import threading
 import time
 from collections.abc import Sequence
@@ -36,13 +39,12 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
-from colpitts_graph.topics import RECORDED_TOPICS, RECORDER_NODE
+from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
 from colpitts_recorder.metadata import qos_dict
@@ -58,6 +60,13 @@ def message_class(type_name: str) -> type:
         return getattr(importlib.import_module(package.replace("/", ".")), name)
     except (ImportError, AttributeError, ValueError):
         raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
+
+
+def clock_nanoseconds(data: bytes) -> int:
+    """The time in a serialized rosgraph_msgs/msg/Clock: CDR header, then int32 sec, uint32 nanosec."""
+    order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
+    sec, nanosec = struct.unpack_from(f"{order}iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def keep_all(qos: QoSProfile) -> QoSProfile:
@@ -90,9 +99,10 @@ class Recorder(Node):
         use_sim_time: bool = True,
         flush_period: float = 0.25,
     ) -> None:
-        super().__init__(RECORDER_NODE, parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)])
+        super().__init__(RECORDER_NODE)
         self._writer = writer
         self._sim_time = use_sim_time
+        self._sim_now_ns = 0  # the latest /clock, as a sim-time node clock would read it
         self._definitions: dict[str, MessageDefinition] = {}
         self._by_topic: dict[str, Subscription] = {}
         self.last_message_time = time.monotonic()
@@ -127,7 +137,9 @@ class Recorder(Node):
         if not self._writer.has_topic(topic):
             self._add_channel(topic)
             self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
-        log_time = self.get_clock().now().nanoseconds if self._sim_time else info["received_timestamp"]
+        if topic == CLOCK_TOPIC:
+            self._sim_now_ns = clock_nanoseconds(data)
+        log_time = self._sim_now_ns if self._sim_time else info["received_timestamp"]
         sequence = info.get("publication_sequence_number", 0)
         self._writer.write(
             topic,
