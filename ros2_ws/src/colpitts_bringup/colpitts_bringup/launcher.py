@@ -54,6 +54,9 @@ DEATH_POLL_S = 0.1
 RUN_FAILED = 1
 
 
+_signals_received: list[int] = []
+
+
 class RunError(Exception):
     """The run cannot go on (a node died, the graph did not connect, the ring stalled); the message says why."""
 
@@ -157,6 +160,9 @@ class Run:
         return result
 
     def check_alive(self) -> None:
+        """KeyboardInterrupt after SIGINT/SIGTERM; RunError if a node process has ended."""
+        if _signals_received:
+            raise KeyboardInterrupt
         dead = first_dead(self.processes)
         if dead is not None:
             raise RunError(f"node {dead.name} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
@@ -256,8 +262,12 @@ def recorder_available() -> bool:
 
 
 def _interrupt(signum: int, frame: object) -> None:
-    """SIGINT (Ctrl-C) or SIGTERM: stop the nodes in order, exit 130."""
-    raise KeyboardInterrupt
+    """SIGINT (Ctrl-C) or SIGTERM: noted here, acted on by the supervision loop (``Run.check_alive``).
+
+    Raising KeyboardInterrupt from the handler could land inside an rclpy binding, which turns it into a
+    RuntimeError and a traceback.
+    """
+    _signals_received.append(signum)
 
 
 def read_timing(timing_dir: Path, config: RunConfig) -> dict:
