@@ -112,3 +112,47 @@ def test_cli_report_json_and_text(bag_dir, tmp_path, capsys, trajectory):
     assert main(["info", str(bag_dir)]) == 0
     text = capsys.readouterr().out
     assert "/master/state" in text and "enable step   1000" in text
+
+
+def test_installed_and_schema_decoders_agree(bag_dir):
+    from colpitts_analysis import bag as bag_module
+
+    opened = open_bag(bag_dir)
+    raw = next(r for r in opened.messages(["/controller/u"]) if r.data and r.topic == "/controller/u")
+    schema, recorded_hash = opened._schemas["/controller/u"]
+    fast = bag_module._installed_decoder(schema.name, recorded_hash)
+    assert fast is not None  # the hash recorded is the installed type's
+    assert bag_module._installed_decoder(schema.name, "RIHS01_" + "0" * 64) is None  # another version: not used
+    a, b = fast(raw.data), bag_module._schema_decoder(schema)(raw.data)
+    assert (a.step, a.u, a.enabled, a.k3, a.header.frame_id) == (b.step, b.u, b.enabled, b.k3, b.header.frame_id)
+
+
+def test_gain_events_from_parameter_events(tmp_path):
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
+    from rclpy.serialization import serialize_message
+
+    from colpitts_analysis.run import gain_events
+    from colpitts_recorder.bag_writer import BagWriter
+    from colpitts_recorder.message_definitions import message_definition
+
+    def event(node, kind, name, value):
+        parameter = Parameter(name=name, value=ParameterValue(type=3, double_value=value))
+        return ParameterEvent(node=node, **{f"{kind}_parameters": [parameter]})
+
+    with BagWriter(tmp_path / "pe") as writer:
+        writer.add_topic(
+            "/parameter_events", message_definition("rcl_interfaces/msg/ParameterEvent"), offered_qos_profiles=[]
+        )
+        for t, msg in enumerate(
+            [
+                event("/backstepping_controller", "new", "k3", 2.4982),
+                event("/colpitts_master", "changed", "rtf", 1.0),
+                event("/backstepping_controller", "changed", "k3", 2.0),
+            ]
+        ):
+            writer.write("/parameter_events", serialize_message(msg), log_time_ns=t, publish_time_ns=t)
+    events = gain_events(open_bag(tmp_path / "pe"))
+    assert [(e.kind, e.name, e.value, e.log_time_ns) for e in events] == [
+        ("new", "k3", 2.4982, 0),
+        ("changed", "k3", 2.0, 2),
+    ]

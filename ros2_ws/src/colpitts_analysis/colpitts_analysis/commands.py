@@ -6,11 +6,14 @@ and puts the reason in ``damaged``.
 
 from __future__ import annotations
 
+import array
 import csv
 import json
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from colpitts_analysis import metrics
 from colpitts_analysis.bag import Bag, BagError
@@ -46,7 +49,7 @@ def info(bag: Bag) -> dict[str, Any]:
     ]
     run = None
     if all(bag.topics.get(t) and bag.topics[t].count for t in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC)):
-        run = _run_facts(extract_run(bag))
+        run = extract_run(bag)
     return {
         "bag": str(bag.path),
         "storage": bag.metadata.storage_identifier,
@@ -58,8 +61,8 @@ def info(bag: Bag) -> dict[str, Any]:
         "duration_s": duration_s,
         "message_count": bag.message_count,
         "topics": topics,
-        "run": run,
-        "parameter_events": [asdict(e) for e in gain_events(bag)],
+        "run": _run_facts(run) if run is not None else None,
+        "parameter_events": [asdict(e) for e in (run.gain_events if run is not None else gain_events(bag))],
     }
 
 
@@ -87,23 +90,30 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
     return result
 
 
+def _fields(value: Any) -> list[str] | None:
+    """Field names of a decoded message: rclpy's classes list them, mcap-ros2's dynamic ones use __slots__."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return list(value.get_fields_and_field_types())
+    return list(getattr(type(value), "__slots__", ())) or None
+
+
 def _plain(value: Any) -> Any:
-    slots = getattr(type(value), "__slots__", None)
-    if slots:
-        return {name: _plain(getattr(value, name)) for name in slots}
-    if isinstance(value, (list, tuple)):
+    fields = _fields(value)
+    if fields:
+        return {name: _plain(getattr(value, name)) for name in fields}
+    if isinstance(value, (list, tuple, array.array, np.ndarray)):
         return [_plain(v) for v in value]
     if isinstance(value, bytes):
         return list(value)
-    return value
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def _flatten(value: Any, prefix: str, row: dict[str, Any]) -> None:
-    slots = getattr(type(value), "__slots__", None)
-    if slots:
-        for name in slots:
+    fields = _fields(value)
+    if fields:
+        for name in fields:
             _flatten(getattr(value, name), f"{prefix}{name}.", row)
-    elif isinstance(value, (list, tuple, bytes)):
+    elif isinstance(value, (list, tuple, bytes, array.array, np.ndarray)):
         row[prefix[:-1]] = json.dumps(_plain(value))
     else:
         row[prefix[:-1]] = value

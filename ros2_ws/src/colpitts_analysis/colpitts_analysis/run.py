@@ -22,6 +22,7 @@ from colpitts_graph.topics import (
     SLAVE_STATE_TOPIC,
 )
 
+CONTROLLER_NAME = f"/{CONTROLLER_NODE}"
 # rcl_interfaces/msg/ParameterType: which field of ParameterValue holds the value.
 _VALUE_FIELDS = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value"}
 
@@ -84,31 +85,56 @@ class Run:
         return changes
 
 
-def _states(bag: Bag, topic: str) -> dict[int, tuple[float, float, float, float]]:
-    bag.require_type(topic, OSCILLATOR_STATE_TYPE)
-    return {int(m.step): (m.t, m.x, m.y, m.z) for _, m in bag.decoded(topic)}
-
-
-def gain_events(bag: Bag, node: str = f"/{CONTROLLER_NODE}") -> list[GainEvent]:
-    """Parameters of ``node`` declared (``new``) or set (``changed``) during the run, in log-time order."""
-    if PARAMETER_EVENTS_TOPIC not in bag.topics or bag.topics[PARAMETER_EVENTS_TOPIC].count == 0:
+def _parameter_events(raw_log_time: int, event: Any, node: str) -> list[GainEvent]:
+    if event.node != node:
         return []
     events = []
-    for raw, event in bag.decoded(PARAMETER_EVENTS_TOPIC):
-        if event.node != node:
-            continue
-        for kind, parameters in (("new", event.new_parameters), ("changed", event.changed_parameters)):
-            for parameter in parameters:
-                value_field = _VALUE_FIELDS.get(parameter.value.type)
-                value = getattr(parameter.value, value_field) if value_field else None
-                events.append(GainEvent(raw.log_time_ns, event.node, parameter.name, value, kind))
+    for kind, parameters in (("new", event.new_parameters), ("changed", event.changed_parameters)):
+        for parameter in parameters:
+            value_field = _VALUE_FIELDS.get(parameter.value.type)
+            value = getattr(parameter.value, value_field) if value_field else None
+            events.append(GainEvent(raw_log_time, event.node, parameter.name, value, kind))
     return events
 
 
+def gain_events(bag: Bag, node: str = CONTROLLER_NAME) -> list[GainEvent]:
+    """Parameters of ``node`` declared (``new``) or set (``changed``) during the run, in log-time order."""
+    if not _has_messages(bag, PARAMETER_EVENTS_TOPIC):
+        return []
+    events = []
+    for raw, event in bag.decoded(PARAMETER_EVENTS_TOPIC):
+        events += _parameter_events(raw.log_time_ns, event, node)
+    return events
+
+
+def _has_messages(bag: Bag, topic: str) -> bool:
+    return topic in bag.topics and bag.topics[topic].count > 0
+
+
 def extract_run(bag: Bag) -> Run:
-    """The run of ``bag``; ``BagError`` if it has no usable master and slave states."""
-    master, slave = _states(bag, MASTER_STATE_TOPIC), _states(bag, SLAVE_STATE_TOPIC)
+    """The run of ``bag`` (one pass over the file); ``BagError`` if it has no usable master and slave states."""
+    bag.require_type(MASTER_STATE_TOPIC, OSCILLATOR_STATE_TYPE)
+    bag.require_type(SLAVE_STATE_TOPIC, OSCILLATOR_STATE_TYPE)
     notes = []
+    topics = [MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC]
+    if _has_messages(bag, CONTROL_TOPIC):
+        bag.require_type(CONTROL_TOPIC, CONTROL_INPUT_TYPE)
+        topics.append(CONTROL_TOPIC)
+    else:
+        notes.append(f"no {CONTROL_TOPIC} messages: the controller's schedule is unknown")
+    if _has_messages(bag, PARAMETER_EVENTS_TOPIC):
+        topics.append(PARAMETER_EVENTS_TOPIC)
+    states: dict[str, dict[int, tuple[float, float, float, float]]] = {MASTER_STATE_TOPIC: {}, SLAVE_STATE_TOPIC: {}}
+    control: list[tuple[int, float, bool, float, float, float]] = []
+    events: list[GainEvent] = []
+    for raw, m in bag.decoded(topics):
+        if raw.topic == CONTROL_TOPIC:
+            control.append((int(m.step), m.u, bool(m.enabled), m.k1, m.k2, m.k3))
+        elif raw.topic == PARAMETER_EVENTS_TOPIC:
+            events += _parameter_events(raw.log_time_ns, m, CONTROLLER_NAME)
+        else:
+            states[raw.topic][int(m.step)] = (m.t, m.x, m.y, m.z)
+    master, slave = states[MASTER_STATE_TOPIC], states[SLAVE_STATE_TOPIC]
     common = sorted(set(master) & set(slave))
     if len(common) < 2:
         raise BagError(f"{bag.path}: fewer than 2 steps with both master and slave states")
@@ -120,16 +146,10 @@ def extract_run(bag: Bag) -> Run:
         notes.append(f"the states start at step {first}, not 0")
     steps = np.array(contiguous, dtype=np.int64)
     t = np.array([master[k][0] for k in contiguous])
-    dt = float((t[-1] - t[0]) / (steps[-1] - steps[0]))
-    control: list[tuple[int, float, bool, float, float, float]] = []
-    if CONTROL_TOPIC in bag.topics and bag.topics[CONTROL_TOPIC].count:
-        bag.require_type(CONTROL_TOPIC, CONTROL_INPUT_TYPE)
-        control = sorted((int(m.step), m.u, bool(m.enabled), m.k1, m.k2, m.k3) for _, m in bag.decoded(CONTROL_TOPIC))
-    else:
-        notes.append(f"no {CONTROL_TOPIC} messages: the controller's schedule is unknown")
+    control.sort()
     columns = list(zip(*control, strict=True)) if control else [[]] * 6
     return Run(
-        dt=dt,
+        dt=float((t[-1] - t[0]) / (steps[-1] - steps[0])),
         steps=steps,
         t=t,
         master=np.array([master[k][1:] for k in contiguous]),
@@ -138,6 +158,6 @@ def extract_run(bag: Bag) -> Run:
         u=np.array(columns[1], dtype=float),
         enabled=np.array(columns[2], dtype=bool),
         gains=np.array(list(zip(columns[3], columns[4], columns[5], strict=True)), dtype=float).reshape(-1, 3),
-        gain_events=gain_events(bag),
+        gain_events=events,
         notes=notes,
     )
