@@ -11,6 +11,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>colpitts_msgs</exec_depend>
   <exec_depend>colpitts_core</exec_depend>
+  <exec_depend>colpitts_graph</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
 
   <export>
