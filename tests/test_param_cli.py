@@ -17,6 +17,17 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from param_target_node import DESCRIPTIONS, INITIAL_GAINS, RANGES
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from backstepping_controller.controller_node import PAPER_GAINS
+from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -29,17 +40,6 @@ from colpitts_graph.params import (
     wait_for_node_parameters,
 )
 from colpitts_graph.topics import CONTROLLER_NODE
-from param_target_node import DESCRIPTIONS, INITIAL_GAINS, RANGES
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-
-from backstepping_controller.controller_node import PAPER_GAINS
-from colpitts_core.model import PAPER_PARAMS
 
 pytestmark = pytest.mark.ros
 

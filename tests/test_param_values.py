@@ -7,6 +7,9 @@ import math
 import numpy as np
 import pytest
 import yaml
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import get_parameter_value
+
 from colpitts_graph.params import (
     absolute_node_name,
     parameter_client_node,
@@ -14,8 +17,6 @@ from colpitts_graph.params import (
     parse_parameter_value,
     set_parameters_atomically,
 )
-from rcl_interfaces.msg import ParameterType
-from rclpy.parameter import get_parameter_value
 
 T = ParameterType
 

@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="ROS-side shared pieces of the graph: topic and service names, QoS profiles, parameter-service client API.",
+    description="Shared ROS-side pieces of the graph: names, QoS profiles, spin loop, parameter-service client API.",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )
