@@ -34,6 +34,12 @@ def build_parser() -> ArgumentParser:
         help="seal and fsync the open chunk every this many wall seconds (default 0.25)",
     )
     parser.add_argument(
+        "--batch-period",
+        type=finite_float,
+        default=0.005,
+        help="after taking messages, let new ones queue this many seconds before the next take (default 0.005)",
+    )
+    parser.add_argument(
         "--no-sim-time", action="store_true", help="log times from the middleware's reception time instead of /clock"
     )
     parser.add_argument(
@@ -52,6 +58,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     def _main(argv: Sequence[str] | None) -> int:
         raw = list(sys.argv[1:] if argv is None else argv)
         options = build_parser().parse_args(remove_ros_args(raw))
+        if options.batch_period < 0:
+            raise ValueError(f"--batch-period must be >= 0, got {options.batch_period}")
         for name in ("flush_period", "drain_quiet", "drain_limit"):
             if getattr(options, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(options, name)}")
@@ -61,6 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             writer=writer,
             use_sim_time=not options.no_sim_time,
             flush_period=options.flush_period,
+            batch_period=options.batch_period,
             drain_quiet=options.drain_quiet,
             drain_limit=options.drain_limit,
             args=raw,

@@ -194,6 +194,7 @@ def record(
     writer: BagWriter,
     use_sim_time: bool,
     flush_period: float,
+    batch_period: float,
     drain_quiet: float,
     drain_limit: float,
     args: Sequence[str] | None = None,
@@ -210,7 +211,12 @@ def record(
             executor.add_node(node)
             node.get_logger().info(f"recording to {bag_dir}")
             while not stop.is_set():
+                before = node.last_message_time
                 executor.spin_once(timeout_sec=0.1)
+                if node.last_message_time != before:
+                    # Messages came: let the next ones queue up (keep-all) so that one wake-up takes a
+                    # burst; waking per message costs most of a core at 4,000 messages/s.
+                    time.sleep(batch_period)
             node.get_logger().info("stopping: draining messages still in flight")
             deadline = time.monotonic() + drain_limit
             node.last_message_time = time.monotonic()
