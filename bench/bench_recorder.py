@@ -1,8 +1,9 @@
 """Recorder benchmarks: the bag writer's ceiling, the recorder node's ceiling over DDS, the cost on the graph.
 
 1. ``BagWriter.write`` alone (no ROS): messages/s for each chunk compression.
-2. The recorder process fed by a publisher in this process at paced rates:
-   messages recorded vs published (reliable, the graph's depth of 1000).
+2. The recorder process fed by publishers in this process: paced rates
+   (messages recorded vs published, CPU per message), and the graph's 1 kHz
+   mix with and without batched takes (CPU share of a core).
 3. The launcher with and without ``--record``: as fast as possible, and at
    1 kHz real time (steps, overruns, steps missing from the bag).
 Figures are provisional on a shared machine; compare rows of one run.
@@ -49,56 +50,96 @@ def bench_writer(tmp: Path) -> None:
 
 
 def bench_recorder_node(tmp: Path) -> None:
-    """Paced publishing into the recorder process; its CPU per message from wait4's rusage."""
+    """The recorder process fed from this process; its CPU from wait4's rusage, start-up subtracted.
+
+    Paced: /master/state alone at rising rates, published in 10 ms slots.
+    1 kHz: the graph's mix (/clock, both states, /controller/u) one step per ms,
+    with the default batch period and with ``--batch-period 0`` (a take per wake-up).
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
 
-    from colpitts_graph.topics import RING_QOS
-    from colpitts_msgs.msg import OscillatorState
+    from colpitts_graph.topics import CLOCK_QOS, RING_QOS
+    from colpitts_msgs.msg import ControlInput, OscillatorState
     from colpitts_recorder.metadata import read_metadata
 
-    print(f"\n{'recorder over DDS (paced)':<28} {'rate':>8} {'sent':>8} {'recorded':>9} {'lost':>6} {'cpu us/msg':>11}")
     rclpy.init()
     node = Node("bench_recorder_feeder")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    publisher = node.create_publisher(OscillatorState, "/master/state", RING_QOS)
+    state = node.create_publisher(OscillatorState, "/master/state", RING_QOS)
+    others = [
+        (node.create_publisher(Clock, "/clock", CLOCK_QOS), Clock()),
+        (node.create_publisher(OscillatorState, "/slave/state", RING_QOS), OscillatorState()),
+        (node.create_publisher(ControlInput, "/controller/u", RING_QOS), ControlInput()),
+    ]
 
-    def record(bag: Path, rate: int) -> tuple[int, int, float]:
-        """(sent, recorded, recorder CPU seconds) for PACED_SECONDS at ``rate`` msgs/s."""
+    def record(bag: Path, publish, publishers, *extra: str) -> tuple[int, float]:
+        """(messages recorded, recorder CPU seconds) while ``publish()`` runs."""
         recorder = subprocess.Popen(
-            [sys.executable, "-m", "colpitts_recorder", str(bag)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+            [sys.executable, "-m", "colpitts_recorder", str(bag), *extra],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
         )
-        # Only /master/state has a publisher here, so ~/ready (all topics) would not turn true:
-        # wait for this publisher's side of the match, the one that decides delivery.
+        # Wait for the publishers' side of the match, the one that decides delivery (~/ready
+        # would wait for every recorded topic, and some have no publisher here).
         deadline = time.monotonic() + 60
-        while publisher.get_subscription_count() < 1:
+        while any(p.get_subscription_count() < 1 for p in publishers):
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline:
                 raise TimeoutError("recorder not matched")
-        n = int(rate * PACED_SECONDS)
-        msg = OscillatorState()
+        publish()
+        for p in publishers:
+            p.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        recorder.send_signal(signal.SIGINT)
+        _, _, usage = os.wait4(recorder.pid, 0)
+        recorded = sum(t.message_count for t in read_metadata(bag).topics if t.name != "/parameter_events")
+        return recorded, usage.ru_utime + usage.ru_stime
+
+    def paced(rate: int) -> None:
+        n, msg = int(rate * PACED_SECONDS), OscillatorState()
         start, sent = time.perf_counter(), 0
         while sent < n:  # 10 ms slots: publish what is due, then sleep (leave the CPU to the recorder)
             due = min(n, int((time.perf_counter() - start) * rate) + 1)
             while sent < due:
                 msg.step = sent
-                publisher.publish(msg)
+                state.publish(msg)
                 sent += 1
             time.sleep(0.01)
-        publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
-        recorder.send_signal(signal.SIGINT)
-        _, _, usage = os.wait4(recorder.pid, 0)
-        recorded = next(t.message_count for t in read_metadata(bag).topics if t.name == "/master/state")
-        return n, recorded, usage.ru_utime + usage.ru_stime
+
+    def one_khz() -> None:
+        start, msg = time.perf_counter(), OscillatorState()
+        for k in range(int(GRAPH_SECONDS * 1000)):
+            while time.perf_counter() < start + k * 1e-3:
+                time.sleep(0.0002)
+            state.publish(msg)
+            for publisher, message in others:
+                publisher.publish(message)
 
     try:
-        _, _, idle_cpu = record(tmp / "paced_idle", 0)  # start-up and shutdown CPU, subtracted below
+        _, idle = record(tmp / "idle", lambda: None, [state])
+        print(
+            f"\n{'recorder over DDS (paced)':<28} {'rate':>8} {'sent':>8} {'recorded':>9} {'lost':>6} "
+            f"{'cpu us/msg':>11}"
+        )
         for rate in PACED_RATES:
-            n, recorded, cpu = record(tmp / f"paced_{rate}", rate)
-            per_message = (cpu - idle_cpu) / max(recorded, 1) * 1e6
-            print(f"{'':<28} {rate:>8} {n:>8} {recorded:>9} {n - recorded:>6} {per_message:>11.0f}")
+            recorded, cpu = record(tmp / f"paced_{rate}", lambda rate=rate: paced(rate), [state])
+            n = int(rate * PACED_SECONDS)
+            print(
+                f"{'':<28} {rate:>8} {n:>8} {recorded:>9} {n - recorded:>6} "
+                f"{(cpu - idle) / max(recorded, 1) * 1e6:>11.0f}"
+            )
+        print(
+            f"\n{'recorder, 1 kHz x 4 topics':<28} {'batch':>8} {'sent':>8} {'recorded':>9} {'lost':>6} "
+            f"{'cpu cores':>11}"
+        )
+        publishers = [state] + [p for p, _ in others]
+        for label, extra in (("5 ms", ()), ("0", ("--batch-period", "0"))):
+            recorded, cpu = record(tmp / f"khz_{len(extra)}", one_khz, publishers, *extra)
+            n = 4 * int(GRAPH_SECONDS * 1000)
+            print(f"{'':<28} {label:>8} {n:>8} {recorded:>9} {n - recorded:>6} {(cpu - idle) / GRAPH_SECONDS:>11.2f}")
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
