@@ -25,7 +25,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(PACKAGE_FILES)
 
 build: $(BUILD_STAMP)
 
-test: setup
+test: setup lint
 	$(RUN) python -m pytest $(ROOT)/tests
 
 demo: setup
@@ -35,8 +35,7 @@ bench: setup
 	$(RUN) python $(ROOT)/bench/run.py
 
 lint: setup
-	$(RUN) ruff check $(ROOT)
-	$(RUN) ruff format --check $(ROOT)
+	cd $(ROOT) && $(RUN) ruff check --quiet . && $(RUN) ruff format --check --quiet .
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log
