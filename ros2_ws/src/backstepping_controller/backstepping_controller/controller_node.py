@@ -73,6 +73,9 @@ class ControllerNode(Node):
             )
         self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
         self._connected = False  # until /controller/u has its subscribers matched
+        # While U_0 waits for those matches: when to check again (perf_counter s; None = not waiting). A fixed
+        # time, not "now + poll": the spinner calls on_deadline only once the time it was given has passed.
+        self._retry_at: float | None = None
         self._b = PAPER_PARAMS.b
         self._a, _, _, self._d, self._e = PAPER_PARAMS.as_tuple()
         self._dt = 1.0 / self.get_parameter("rate_hz").value
@@ -134,10 +137,14 @@ class ControllerNode(Node):
             self._compute()
 
     def next_deadline(self) -> float | None:
-        """While the first U waits for its subscribers to match: poll again shortly (the spinner calls on_deadline)."""
-        return None if self._connected or self._slave is None else time.perf_counter() + CONNECT_POLL_S
+        """While the first U waits for its subscribers to match: when to check again (the spinner calls on_deadline).
+
+        Nothing else would wake the node: once M_0..M_window and S_0 are here, no message comes until U_0 goes.
+        """
+        return self._retry_at
 
     def on_deadline(self) -> None:
+        self._retry_at = None
         self._compute()
 
     def _compute(self) -> None:
@@ -147,7 +154,8 @@ class ControllerNode(Node):
             return
         if not self._connected:
             if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
-                return  # retried from on_deadline
+                self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
+                return
             self._connected = True
         xm, ym, zm = self._masters.pop(k)
         xs, ys, zs = slave.x, slave.y, slave.z
