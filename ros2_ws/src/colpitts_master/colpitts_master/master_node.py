@@ -135,6 +135,8 @@ class MasterNode(Node):
             response.success, response.message = False, "already running"
             return response
         gap = connection_gap(self, self._state_pub, min_subscribers=self._min_subscribers, subscription=self._slave_sub)
+        # /clock too (e.g. a recorder's subscription): volatile, so a /clock not yet matched never gets t_0.
+        gap = gap or connection_gap(self, self._clock_pub, min_subscribers=0)
         if gap is not None:
             response.success, response.message = False, f"not connected: {gap}"
             return response
