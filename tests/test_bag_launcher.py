@@ -1,10 +1,7 @@
 """End to end: the launcher records a short as-fast-as-possible run; the bag holds every step; report = summary.
 
-Known race (reported to the lead, outside this package): a ring node may start
-publishing before its publisher has matched the recorder's subscription (its
-own graph view lags the launcher's); with volatile durability the messages
-before the match never reach the recorder. When a recorded topic starts after
-step 0, these tests xfail naming that race; any other loss or mismatch fails.
+Every ring node publishes its first message only once its publishers have matched the recorder's subscriptions,
+so the bag holds every step from 0: a missing first step, a gap or a missing end fails.
 """
 
 from __future__ import annotations
@@ -59,32 +56,23 @@ def run(tmp_path_factory):
     return bag, json.loads(result.stdout), {t: sorted(s) for t, s in steps.items()}
 
 
-def _xfail_on_start_race(steps):
-    late = {t: s[0] if s else None for t, s in steps.items() if not s or s[0] > 0}
-    if late:
-        pytest.xfail(f"launcher start race (publishers not yet matched with the recorder): first steps {late}")
-
-
 def test_every_published_step_is_in_the_bag(run):
     bag, summary, steps = run
     n = summary["steps"]
     for topic in STEP_TOPICS:
         recorded = steps[topic]
-        if not recorded:
-            continue  # (the start race below)
+        assert recorded, f"{topic}: nothing recorded"
+        assert recorded[0] == 0, f"{topic}: starts at step {recorded[0]}"
         assert len(set(recorded)) == len(recorded), f"{topic}: a step recorded twice"
-        assert recorded == list(range(recorded[0], recorded[-1] + 1)), f"{topic}: a gap"
+        assert recorded == list(range(recorded[-1] + 1)), f"{topic}: a gap"
         assert recorded[-1] >= (n if topic != "/controller/u" else n - 1), f"{topic}: the end is missing"
     counts = {t.name: t.message_count for t in read_metadata(bag).topics}
     assert all(counts[t] == len(steps[t]) for t in STEP_TOPICS)
-    _xfail_on_start_race(steps)
     assert steps["/master/state"][: n + 1] == list(range(n + 1))
 
 
 def test_report_matches_the_run_summary_and_the_offline_simulator(run):
-    bag, summary, steps = run
-    if any(not s or s[0] > summary["enable_step"] for s in steps.values()):
-        _xfail_on_start_race(steps)
+    bag, summary, _ = run
     result = report(open_bag(bag))
     assert result["damaged"] is None
     assert result["enable_step"] == summary["enable_step"]
@@ -98,5 +86,4 @@ def test_report_matches_the_run_summary_and_the_offline_simulator(run):
         start_step=summary["enable_step"] - int(recorded.steps[0]),
     )
     assert over_n == pytest.approx(summary["tss_after_enable"], rel=1e-12)
-    _xfail_on_start_race(steps)
     assert result["offline"]["max_state_difference"] == 0.0
