@@ -5,8 +5,14 @@ lose a message: a lost state or control input would stall the ring. So the
 ring topics are reliable and volatile with a keep-last depth far above the
 pipelining window (the master runs at most ``DEFAULT_WINDOW`` steps ahead of
 the slave, so at most that many samples of a topic are ever unacknowledged by
-a node of the ring). The depth also gives a recorder about one second of slack
-at 1 kHz before keep-last would overwrite an unacknowledged sample.
+a node of the ring). The depth must also outlast the middleware's repair of a
+sample the transport dropped on the way to a reader outside the ring (a
+recorder): the reader asks for it again only after the writer's next heartbeat
+(Fast DDS: every 3 s), and keep-last would push the sample out first. With
+depth 1000 a hole of a few samples in a recorder's /clock or /master/state at
+~1,300 steps/s was never repaired; it was dropped exactly when the writer had
+published 1000 more. 10,000 is over 3 s at the as-fast-as-possible rate (and
+10 s at 1 kHz).
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 DEFAULT_WINDOW = 32
 # In real time the master publishes M_k (and /clock t_k) this many steps before t_k (see colpitts_master).
 DEFAULT_LEAD = 2
-RING_DEPTH = 1000
+RING_DEPTH = 10_000
 
 RING_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
