@@ -21,7 +21,7 @@ from std_srvs.srv import SetBool
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
-from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, run
+from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, declare_step_size, run
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -52,15 +52,7 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE)
-        self.declare_parameter(
-            "rate_hz",
-            1000.0,
-            ParameterDescriptor(
-                description="Steps per second of sim time (for t_k = k / rate_hz in the messages).",
-                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
-                read_only=True,
-            ),
-        )
+        self._dt = declare_step_size(self)
         for name, default in PAPER_GAINS.items():
             low, high = _RANGES[name]
             self.declare_parameter(
@@ -78,7 +70,6 @@ class ControllerNode(Node):
         self._retry_at: float | None = None
         self._b = PAPER_PARAMS.b
         self._a, _, _, self._d, self._e = PAPER_PARAMS.as_tuple()
-        self._dt = 1.0 / self.get_parameter("rate_hz").value
         try:
             self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
         except InvalidGainsError as error:

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -27,6 +27,33 @@ from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
 BAD_PARAMETER_EXIT_STATUS = 2
+
+
+def declare_step_size(node: Node) -> float:
+    """Declare the read-only ``rate_hz`` parameter (steps per second of sim time); return h = 1 / rate_hz."""
+    node.declare_parameter(
+        "rate_hz",
+        1000.0,
+        ParameterDescriptor(
+            description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
+            read_only=True,
+        ),
+    )
+    return 1.0 / node.get_parameter("rate_hz").value
+
+
+def declare_initial_state(node: Node, default: tuple[float, float, float], *, who: str) -> tuple[float, float, float]:
+    """Declare the read-only ``initial_state`` parameter (x, y, z at t = 0) and return it, checked for 3 components."""
+    node.declare_parameter(
+        "initial_state",
+        list(default),
+        ParameterDescriptor(description=f"{who} state (x, y, z) at t = 0.", read_only=True),
+    )
+    state = tuple(float(v) for v in node.get_parameter("initial_state").value)
+    if len(state) != 3:
+        raise ValueError(f"initial_state must have 3 components, got {len(state)}")
+    return state  # type: ignore[return-value]
 
 
 class NonFiniteError(RuntimeError):

@@ -26,7 +26,9 @@ from colpitts_graph.node_support import (
     PublishLog,
     check_finite,
     connection_gap,
+    declare_initial_state,
     declare_min_subscribers,
+    declare_step_size,
     run,
     state_message,
 )
@@ -51,15 +53,7 @@ class MasterNode(Node):
 
     def __init__(self) -> None:
         super().__init__(MASTER_NODE)
-        self.declare_parameter(
-            "rate_hz",
-            1000.0,
-            ParameterDescriptor(
-                description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
-                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
-                read_only=True,
-            ),
-        )
+        self._h = declare_step_size(self)
         self.declare_parameter(
             "rtf",
             1.0,
@@ -97,23 +91,14 @@ class MasterNode(Node):
                 read_only=True,
             ),
         )
-        self.declare_parameter(
-            "initial_state",
-            list(MASTER_X0),
-            ParameterDescriptor(description="Master state (x, y, z) at t = 0.", read_only=True),
-        )
+        self._state = declare_initial_state(self, MASTER_X0, who="Master")
         self._min_subscribers = declare_min_subscribers(self, MASTER_STATE_TOPIC)
-        self._h = 1.0 / self.get_parameter("rate_hz").value
         self._rtf = self.get_parameter("rtf").value
         self._last = self.get_parameter("steps").value or _MAX_STEPS
         self._window = self.get_parameter("window").value
         self._lead = self.get_parameter("lead").value
         if self._lead >= self._window:
             raise ValueError(f"lead = {self._lead} must be < window = {self._window}")
-        x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
-        if len(x0) != 3:
-            raise ValueError(f"initial_state must have 3 components, got {len(x0)}")
-        self._state = x0
         self._params = PAPER_PARAMS.as_tuple()
 
         self._state_pub = self.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)

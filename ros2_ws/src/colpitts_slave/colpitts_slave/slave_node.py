@@ -7,7 +7,6 @@ S_{k+1}. S_0 is published by the start service once the ring is connected.
 
 from __future__ import annotations
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -17,7 +16,9 @@ from colpitts_graph.node_support import (
     PublishLog,
     check_finite,
     connection_gap,
+    declare_initial_state,
     declare_min_subscribers,
+    declare_step_size,
     run,
     state_message,
 )
@@ -30,26 +31,9 @@ class SlaveNode(Node):
 
     def __init__(self) -> None:
         super().__init__(SLAVE_NODE)
-        self.declare_parameter(
-            "rate_hz",
-            1000.0,
-            ParameterDescriptor(
-                description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
-                floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
-                read_only=True,
-            ),
-        )
-        self.declare_parameter(
-            "initial_state",
-            list(SLAVE_X0),
-            ParameterDescriptor(description="Slave state (x, y, z) at t = 0.", read_only=True),
-        )
+        self._h = declare_step_size(self)
+        self._state = declare_initial_state(self, SLAVE_X0, who="Slave")
         self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)
-        self._h = 1.0 / self.get_parameter("rate_hz").value
-        x0 = tuple(float(v) for v in self.get_parameter("initial_state").value)
-        if len(x0) != 3:
-            raise ValueError(f"initial_state must have 3 components, got {len(x0)}")
-        self._state = x0
         self._step = 0
         self._started = False
         self._params = PAPER_PARAMS.as_tuple()
