@@ -8,7 +8,6 @@ through the API, so the tests do not depend on their order.
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -17,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from node_processes import start, stop
 from param_target_node import DESCRIPTIONS, INITIAL_GAINS, RANGES
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters
@@ -48,20 +48,6 @@ TIMEOUT_S = 30.0  # generous: the machine is shared and discovery under load can
 CLI = [sys.executable, "-m", "colpitts_bringup.param"]
 
 
-def _start(command: list[str]) -> subprocess.Popen:
-    return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-
-
-def _stop(process: subprocess.Popen) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
 @pytest.fixture(scope="module")
 def client() -> Iterator[Node]:
     with parameter_client_node(name=f"_test_param_cli_{os.getpid()}") as node:
@@ -70,22 +56,23 @@ def client() -> Iterator[Node]:
 
 @pytest.fixture(scope="module")
 def target(client: Node) -> Iterator[str]:
-    process = _start([sys.executable, str(Path(__file__).with_name("param_target_node.py")), TARGET])
+    target_node = str(Path(__file__).with_name("param_target_node.py"))
+    process = start([sys.executable, target_node, TARGET], output=subprocess.PIPE)
     try:
         wait_for_node_parameters(client, target=TARGET, timeout_s=TIMEOUT_S)
         yield TARGET
     finally:
-        _stop(process)
+        stop(process)
 
 
 @pytest.fixture(scope="module")
 def controller(client: Node) -> Iterator[str]:
-    process = _start([sys.executable, "-m", "backstepping_controller"])
+    process = start([sys.executable, "-m", "backstepping_controller"], output=subprocess.PIPE)
     try:
         wait_for_node_parameters(client, target=CONTROLLER_NODE, timeout_s=TIMEOUT_S)
         yield CONTROLLER_NODE
     finally:
-        _stop(process)
+        stop(process)
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 from collections.abc import Iterator
 
 import pytest
+from node_processes import start, stop
 from rclpy.node import Node
 
 from colpitts_graph.params import get_parameters, parameter_client_node, wait_for_node_parameters
@@ -41,20 +41,6 @@ except (KeyboardInterrupt, ExternalShutdownException):
 """
 
 
-def _start(command: list[str]) -> subprocess.Popen:
-    return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _stop(process: subprocess.Popen) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
 def run(*command: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, *command], capture_output=True, text=True, timeout=180)
 
@@ -66,12 +52,12 @@ def client() -> Iterator[Node]:
 
 
 def _node(client: Node, command: list[str], name: str) -> Iterator[str]:
-    process = _start(command)
+    process = start(command)
     try:
         wait_for_node_parameters(client, target=name, timeout_s=TIMEOUT_S)
         yield name
     finally:
-        _stop(process)
+        stop(process)
 
 
 @pytest.fixture(scope="module")
