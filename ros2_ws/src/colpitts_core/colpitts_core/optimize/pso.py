@@ -101,8 +101,7 @@ class ParticleSwarmSolver:
             f_x = track(x)
             improved = f_x < f_personal
             personal[improved], f_personal[improved] = x[improved], f_x[improved]
-            track.end_iteration()
-            if self.callback is not None and self.callback(track.result("in progress")) is True:
+            if track.end_iteration(self.callback):
                 return track.result("stopped by the callback")
         return track.result(f"completed {cfg.iterations} iterations")
 

@@ -166,8 +166,7 @@ class SharkSmellSolver:
             best = np.argmin(f_candidates, axis=1)  # eq. (13)
             x = candidates[sharks, best]
             f_x = f_candidates[sharks, best]
-            track.end_iteration()
-            if self.callback is not None and self.callback(track.result("in progress")) is True:
+            if track.end_iteration(self.callback):
                 return track.result("stopped by the callback")
         return track.result(f"completed {cfg.iterations} stages")
 

@@ -55,10 +55,14 @@ class Tracker:
             self.best_x = np.array(points[i], dtype=float)
         return values
 
-    def end_iteration(self) -> None:
-        """Record the best-so-far value and nfev after the initial population or an iteration."""
+    def end_iteration(self, callback: Callback | None = None) -> bool:
+        """Record the best-so-far value and nfev after the initial population or an iteration.
+
+        Then call ``callback`` (if any) with the intermediate result; return True if it asks to stop.
+        """
         self._history.append(self.best_fun)
         self._history_nfev.append(self.nfev)
+        return callback is not None and callback(self.result("in progress")) is True
 
     def result(self, message: str) -> OptimizeResult:
         """The run's ``OptimizeResult`` as of now."""
