@@ -46,19 +46,19 @@ def _tss_kernel(k1, k3, master, slave_x0, enable_step, h, a, b, c, d, e, n_block
         xs = np.full(m, slave_x0[0])
         ys = np.full(m, slave_x0[1])
         zs = np.full(m, slave_x0[2])
-        q_prev = np.zeros(m)
+        q_prev = np.empty(m)
         total = np.zeros(m)
         for _ in range(enable_step):
             for j in range(m):
                 xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, a, b, c, d, e)
+        # |e|^2 at the first controlled step starts the trapezoid sum.
+        for j in range(m):
+            e1, e2, e3 = master[enable_step, 0] - xs[j], master[enable_step, 1] - ys[j], master[enable_step, 2] - zs[j]
+            q_prev[j] = e1 * e1 + e2 * e2 + e3 * e3
         for k in range(enable_step, n_steps):
             xm, ym, zm = master[k, 0], master[k, 1], master[k, 2]
             xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
-            first = k == enable_step
             for j in range(m):
-                if first:
-                    e1, e2, e3 = xm - xs[j], ym - ys[j], zm - zs[j]
-                    q_prev[j] = e1 * e1 + e2 * e2 + e3 * e3
                 u = control_input(xm, ym, zm, xs[j], ys[j], zs[j], gain1[j], gain3[j], a, b, d, e)
                 x, y, z = rk4_step(xs[j], ys[j], zs[j], u, h, a, b, c, d, e)
                 xs[j], ys[j], zs[j] = x, y, z
