@@ -1,10 +1,11 @@
 """The Colpitts oscillator of the paper, eqs. (1)-(3).
 
-The functions are written with arithmetic and ``np.maximum`` only, so that one
+The functions are written with arithmetic and comparisons only, so that one
 definition serves three callers: numpy arrays of any shape (broadcasting), plain
 floats in the nodes, and compiled code in the batch evaluator
 (``register_jitable`` compiles them when called from a numba kernel and leaves
-them plain Python everywhere else).
+them plain Python everywhere else). No numpy call on the scalar path: on a
+Python float ``np.maximum`` alone made a node's RK4 step about 3x slower.
 """
 
 from __future__ import annotations
@@ -47,8 +48,13 @@ SLAVE_X0 = (8.0, 2.0, 3.0)
 
 @register_jitable
 def nonlinearity(z, e):
-    """F(z) = e - 1 - z for z < e - 1, else 0 (section 2), as max(e - 1 - z, 0)."""
-    return np.maximum(e - 1.0 - z, 0.0)
+    """F(z) = e - 1 - z for z < e - 1, else 0 (section 2), i.e. max(e - 1 - z, 0).
+
+    ``v * (v > 0)`` is that maximum on floats, arrays and in numba alike; ``+ 0.0`` turns the -0.0 of a
+    negative v into the 0.0 that ``max`` gives, so the result is bit for bit ``np.maximum(v, 0.0)``.
+    """
+    v = e - 1.0 - z
+    return v * (v > 0.0) + 0.0
 
 
 @register_jitable
