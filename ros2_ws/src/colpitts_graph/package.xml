@@ -3,13 +3,15 @@
 <package format="3">
   <name>colpitts_graph</name>
   <version>0.1.0</version>
-  <description>ROS-side shared pieces of the graph: topic and service names, QoS profiles, parameter-service client API.</description>
+  <description>ROS-side shared pieces of the graph: names, QoS profiles, spin loop, node container, heartbeats, publish logs, parameter-service client API.</description>
   <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>colpitts_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

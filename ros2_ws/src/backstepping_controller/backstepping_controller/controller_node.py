@@ -7,13 +7,22 @@ gains (0 while disabled) and publishes it on /controller/u. Enabling (service
 validated together by the core's ``check_gains``) take effect from the next
 step the controller computes; both run on the executor thread between steps,
 so "next step" is exact.
+
+A run that must switch on at one exact step k_on sets the ``enable_step``
+parameter to k_on: an enable request made before k_on then takes effect at
+k_on, and the controller does not compute U_{k_on} until a request has come,
+so the step is exact however late the caller is. Each U_k goes to the publish
+log with the gains it was computed with; the heartbeat reports the next step,
+whether the controller is enabled, |e_k| and whether it waits at k_on.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
@@ -21,7 +30,9 @@ from std_srvs.srv import SetBool
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
+from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, declare_step_size, run
+from colpitts_graph.publish_log import CONTROL_RECORD, PublishLog
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -63,6 +74,17 @@ class ControllerNode(Node):
                     floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
                 ),
             )
+        self.declare_parameter(
+            "enable_step",
+            -1,
+            ParameterDescriptor(
+                description="The run's switch-on step k_on: an enable request made before it takes effect at it, "
+                "and U_{k_on} waits for a request to come; -1: requests take effect from the next step.",
+                integer_range=[IntegerRange(from_value=-1, to_value=2**40)],
+                read_only=True,
+            ),
+        )
+        self._enable_step = self.get_parameter("enable_step").value
         self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
         self._connected = False  # until /controller/u has its subscribers matched
         # While U_0 waits for those matches: when to check again (perf_counter s; None = not waiting). A fixed
@@ -77,8 +99,10 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
-        self._enabled = False
+        self._enabled_from: int | None = None  # the step from which U is the law's; None: disabled
+        self._requested = False  # whether ~/enable was called (the switch-on step waits for it)
         self._next_step = 0  # the next step U is computed for
+        self._error_norm = math.nan  # |M_k - S_k| of the last step computed
         self._masters: dict[int, tuple[float, float, float]] = {}
         self._slave: OscillatorState | None = None
         self._pub = self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
@@ -87,6 +111,8 @@ class ControllerNode(Node):
         self.create_service(SetBool, "~/enable", self.on_enable)
         self._msg = ControlInput()
         self._msg.header.frame_id = "controller"
+        self._log = PublishLog(self, CONTROL_RECORD)
+        self._heartbeat = Heartbeat(self, self.status)
 
     def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Accept a set of gains only if, together with the unchanged ones, they are admissible."""
@@ -108,14 +134,38 @@ class ControllerNode(Node):
             self.get_logger().info(f"gains k1, k2, k3 = {self._gains} from step {self._next_step}")
 
     def on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        """Enable (data = true) or disable the controller from the next step it computes."""
+        """Enable (data = true) or disable the controller from the next step it computes (enabling: from
+        ``enable_step`` if that is later)."""
+        effective = max(self._next_step, self._enable_step) if request.data else self._next_step
         response.success, response.message = enable_response(
-            enable=request.data, enabled=self._enabled, next_step=self._next_step, dt=self._dt
+            enable=request.data, enabled=self._enabled_from is not None, next_step=effective, dt=self._dt
         )
         if response.success:
-            self._enabled = request.data
+            self._enabled_from = effective if request.data else None
         self.get_logger().info(response.message)
+        waiting = self._waiting_for_request()
+        self._requested = True
+        if waiting:
+            self._compute()
         return response
+
+    def _waiting_for_request(self) -> bool:
+        return self._next_step == self._enable_step and not self._requested
+
+    def _enabled_at(self, step: int) -> bool:
+        return self._enabled_from is not None and step >= self._enabled_from
+
+    def status(self) -> Status:
+        """The heartbeat: the next step, enabled or not, |e| of the last step, waiting for ~/enable or not."""
+        values = {
+            "step": self._next_step,
+            "enabled": self._enabled_at(self._next_step),
+            "error_norm": self._error_norm,
+            "waiting_for_enable": self._waiting_for_request(),
+        }
+        if self._waiting_for_request():
+            return DiagnosticStatus.WARN, f"waiting for ~/enable at step {self._next_step}", values
+        return DiagnosticStatus.OK, "running", values
 
     def on_master_state(self, msg: OscillatorState) -> None:
         if msg.step >= self._next_step:
@@ -143,6 +193,9 @@ class ControllerNode(Node):
         slave, k = self._slave, self._next_step
         if slave is None or slave.step != k or k not in self._masters:
             return
+        if self._waiting_for_request():
+            self._heartbeat.publish()  # at once: the caller may be waiting to hear that the ring is here
+            return
         if not self._connected:
             if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
                 self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
@@ -150,20 +203,29 @@ class ControllerNode(Node):
             self._connected = True
         xm, ym, zm = self._masters.pop(k)
         xs, ys, zs = slave.x, slave.y, slave.z
-        check_finite("master/slave state", k, (xm, ym, zm, xs, ys, zs))
+        check_finite(self, "master/slave state", k, (xm, ym, zm, xs, ys, zs))
         k1, k2, k3 = self._gains
-        u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if self._enabled else 0.0
-        check_finite("control input", k, (u,))
+        enabled = self._enabled_at(k)
+        u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if enabled else 0.0
+        check_finite(self, "control input", k, (u,))
+        self._error_norm = math.sqrt((xm - xs) ** 2 + (ym - ys) ** 2 + (zm - zs) ** 2)
         msg = self._msg
         msg.header.stamp = slave.header.stamp
-        msg.step, msg.t, msg.u, msg.enabled = k, slave.t, u, self._enabled
+        msg.step, msg.t, msg.u, msg.enabled = k, slave.t, u, enabled
         msg.k1, msg.k2, msg.k3 = k1, k2, k3
         self._next_step = k + 1
+        # Logged before publishing: a run counts as complete once its messages were received.
+        self._log.append(time.perf_counter(), k, u, enabled, k1, k2, k3)
         self._pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Close the publish log before going."""
+        self._log.close()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(ControllerNode, args)
+    return run([ControllerNode], args)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,19 @@
-"""``python -m colpitts_bringup``: run the synchronisation graph, one process per node, and summarise it.
+"""``python -m colpitts_bringup``: run the synchronisation graph and summarise it.
 
-Phases: start the node processes; wait until the graph is connected (polling
+Layouts: ``composed`` (the default) runs the three ring nodes in one node
+container process (``colpitts_graph.container``: one spin loop, intra-process
+delivery); ``separate`` runs one process per node. Either way they are the same
+node classes with the same parameters, given as one ``--params-file`` keyed by
+node name, and the run is the same scheme step for step.
+
+Phases: start the processes; wait until the graph is connected (polling
 services and endpoints, no fixed sleeps); enable at once if --enable-at is 0;
-start the slave (S_0) and the master; supervise (enable when sim time reaches
---enable-at, notice a dead node within 0.1 s, a stalled ring within
-``STALL_TIMEOUT_S``); fetch the master's timing statistics; stop the ring
-nodes with SIGINT (then SIGTERM, SIGKILL), the recorder last; print the summary.
+start the slave (S_0) and the master; supervise from the nodes' heartbeats
+(enable ahead of --enable-at, which the controller applies exactly at that
+step; notice a dead process within 0.1 s, a frozen node within
+``FROZEN_AFTER_S``, a stalled ring within ``STALL_TIMEOUT_S``; a status line on
+a terminal); stop the ring with SIGINT (then SIGTERM, SIGKILL), the recorder
+last; read the nodes' publish logs and print the summary.
 """
 
 from __future__ import annotations
@@ -22,14 +30,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import rclpy
+import yaml
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
-from colpitts_bringup.summary import format_text, missing_messages, save_states, summarize, timing_stats
-from colpitts_bringup.supervisor import SupervisorNode, expected_endpoints
+from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
+from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
+from colpitts_bringup.summary import format_text, save_states, summarize
+from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
 from colpitts_core.scenario import Scenario
 from colpitts_graph.spinner import Spinner
@@ -51,7 +61,18 @@ CONNECT_TIMEOUT_S = 60.0
 STALL_TIMEOUT_S = 10.0
 SERVICE_TIMEOUT_S = 10.0
 DEATH_POLL_S = 0.1
+FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_S, so noticed within 1 s
+ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
 RUN_FAILED = 1
+
+LAYOUTS = ("composed", "separate")
+CONTAINER = "colpitts_container"
+# Each ring node: the package run with ``python -m`` in the separate layout, the class the container loads.
+NODE_PACKAGES = {
+    MASTER_NODE: ("colpitts_master", "colpitts_master.master_node:MasterNode"),
+    SLAVE_NODE: ("colpitts_slave", "colpitts_slave.slave_node:SlaveNode"),
+    CONTROLLER_NODE: ("backstepping_controller", "backstepping_controller.controller_node:ControllerNode"),
+}
 
 
 _signals_received: list[int] = []
@@ -68,6 +89,7 @@ class RunConfig:
     duration: float = 70.0
     rate_hz: float = 1000.0
     rtf: float = 1.0
+    layout: str = "composed"
     enable_at: float = 20.0
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
@@ -78,6 +100,8 @@ class RunConfig:
     slave_x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.layout not in LAYOUTS:
+            raise ValueError(f"--layout must be one of {', '.join(LAYOUTS)}, got {self.layout!r}")
         if not self.rate_hz > 0:
             raise ValueError(f"--rate must be > 0, got {self.rate_hz!r}")
         if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
@@ -98,51 +122,64 @@ class RunConfig:
         return Scenario(dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at)
 
 
-def node_specs(config: RunConfig, *, timing_dir: Path) -> list[NodeSpec]:
-    """The ring's node processes (master, slave, controller) and, when recording, the recorder last.
+def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
+    """The ring nodes' parameters as a ``--params-file`` document, keyed by node name.
 
-    Master and slave write their publish times into ``timing_dir`` (master.npz, slave.npz) at shutdown.
+    Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its
+    publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step.
     """
     endpoints = expected_endpoints(recording=config.record_dir is not None)
+    scenario = config.scenario
 
-    def ros_args(topic: str, initial_state: tuple[float, ...] | None, *extra: str) -> tuple[str, ...]:
-        args = ["--ros-args", "-p", f"rate_hz:={float(config.rate_hz)!r}"]
-        args += ["-p", f"min_subscribers:={len(endpoints[topic][1])}", *extra]
+    def parameters(node: str, topic: str, initial_state: tuple[float, ...] | None) -> dict:
+        values = {
+            "rate_hz": float(config.rate_hz),
+            "min_subscribers": len(endpoints[topic][1]),
+            "publish_log": str(log_path(log_dir, node)),
+        }
         if initial_state is not None:
-            args += ["-p", f"initial_state:={list(map(float, initial_state))}"]
-        if config.params_file is not None:
-            args += ["--params-file", config.params_file]
-        return tuple(args)
+            values["initial_state"] = [float(v) for v in initial_state]
+        return values
 
-    master_timing, slave_timing = (
-        f"timing_file:={timing_dir / 'master.npz'}",
-        f"timing_file:={timing_dir / 'slave.npz'}",
-    )
-    master = ("-p", f"rtf:={float(config.rtf)!r}", "-p", f"steps:={config.scenario.n_steps}")
-    master += ("-p", f"window:={config.window}", "-p", f"lead:={config.lead}", "-p", master_timing)
-    specs = [
-        NodeSpec(
-            MASTER_NODE, "colpitts_master", ros_args(MASTER_STATE_TOPIC, config.master_x0, *master), config.priority
-        ),
-        NodeSpec(
-            SLAVE_NODE,
-            "colpitts_slave",
-            ros_args(SLAVE_STATE_TOPIC, config.slave_x0, "-p", slave_timing),
-            config.priority,
-        ),
-        NodeSpec(CONTROLLER_NODE, "backstepping_controller", ros_args(CONTROL_TOPIC, None), config.priority),
-    ]
+    master = parameters(MASTER_NODE, MASTER_STATE_TOPIC, config.master_x0)
+    master |= {"rtf": float(config.rtf), "steps": scenario.n_steps, "window": config.window, "lead": config.lead}
+    slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0)
+    controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {"enable_step": scenario.enable_step}
+    by_node = {MASTER_NODE: master, SLAVE_NODE: slave, CONTROLLER_NODE: controller}
+    return {f"/{node}": {"ros__parameters": values} for node, values in by_node.items()}
+
+
+def node_specs(config: RunConfig, *, params_file: Path) -> list[NodeSpec]:
+    """The processes of a run: the ring (one container, or one process per node) and, when recording, the
+    recorder last. Every ring process gets ``params_file`` and then the user's ``--params`` file."""
+    ros_args = ("--ros-args", "--params-file", str(params_file))
+    if config.params_file is not None:
+        ros_args += ("--params-file", config.params_file)
+    if config.layout == "composed":
+        components = tuple(NODE_PACKAGES[node][1] for node in RING_NODES)
+        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), config.priority, RING_NODES)]
+    else:
+        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, config.priority, (node,)) for node in RING_NODES]
     if config.record_dir is not None:
-        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,)))
+        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,), nodes=(RECORDER_NODE,)))
     return specs
 
 
 class Run:
-    """Drives one run: spins the supervisor while watching the node processes."""
+    """Drives one run: spins the supervisor while watching the node processes and their heartbeats."""
 
-    def __init__(self, config: RunConfig, node: SupervisorNode, processes: list[NodeProcess]) -> None:
+    def __init__(
+        self,
+        config: RunConfig,
+        node: SupervisorNode,
+        processes: list[NodeProcess],
+        *,
+        late_steps: LateStepCounter,
+        status_line: StatusLine,
+    ) -> None:
         self.config, self.node, self.processes = config, node, processes
-        self.spinner = Spinner(node)
+        self.late_steps, self.status_line = late_steps, status_line
+        self.spinner = Spinner([node])
         self._enable_future = None
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
@@ -165,7 +202,18 @@ class Run:
             raise KeyboardInterrupt
         dead = first_dead(self.processes)
         if dead is not None:
-            raise RunError(f"node {dead.name} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+            raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+
+    def check_heartbeats(self) -> None:
+        """RunError naming the ring nodes (and their process) that sent no heartbeat for ``FROZEN_AFTER_S``."""
+        silent = self.node.silent(longer_than_s=FROZEN_AFTER_S)
+        if silent:
+            holders = sorted(
+                f"{p.spec.label}, pid {p.popen.pid}" for p in self.processes if set(p.spec.nodes) & set(silent)
+            )
+            raise RunError(
+                f"no heartbeat from {', '.join(silent)} for {FROZEN_AFTER_S} s: frozen? ({'; '.join(holders)})"
+            )
 
     def call(self, client, request, *, timeout_s: float = SERVICE_TIMEOUT_S):
         """Call a service and wait for the response while watching the processes."""
@@ -199,33 +247,43 @@ class Run:
 
     def execute(self) -> None:
         """Connect, start, supervise to the last step."""
-        node = self.node
+        node, scenario = self.node, self.config.scenario
         self.spin_until(
             lambda: node.connection_gap() is None,
             timeout_s=CONNECT_TIMEOUT_S,
             what=lambda: f"graph not connected: {node.connection_gap()}",
         )
-        enable_step = self.config.scenario.enable_step
+        n, enable_step = scenario.n_steps, scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
             self.request_enable()
             self.spin_until(lambda: self.enable_message, timeout_s=SERVICE_TIMEOUT_S, what=lambda: "no enable response")
         self.call_until_success(node.slave_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
         self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
-        progress_step, progress_at, next_poll = -1, time.monotonic(), 0.0
-        while not node.complete():
+        # The controller applies an early request at exactly enable_step (and waits there for a late one).
+        request_from = enable_step - round(ENABLE_AHEAD_S * self.config.rate_hz)
+        progress, progress_at, next_poll = None, time.monotonic(), 0.0
+        status_at, status_step = time.monotonic(), 0
+        while not all(node.step_of(name) >= n for name in RING_NODES):
             self.spinner.spin_once(DEATH_POLL_S)
-            if not enable_requested and node.slave_step >= enable_step:
+            if not enable_requested and node.step_of(CONTROLLER_NODE) >= request_from:
                 enable_requested = True
                 self.request_enable()
             now = time.monotonic()
             if now >= next_poll:
                 self.check_alive()
-                if node.slave_step != progress_step:
-                    progress_step, progress_at = node.slave_step, now
+                self.check_heartbeats()
+                steps = tuple(node.step_of(name) for name in RING_NODES)
+                if steps != progress:
+                    progress, progress_at = steps, now
                 elif now - progress_at > STALL_TIMEOUT_S:
-                    raise RunError(f"ring stalled: no slave state after step {progress_step} for {STALL_TIMEOUT_S} s")
+                    where = ", ".join(f"{name} at step {step}" for name, step in zip(RING_NODES, steps))
+                    raise RunError(f"ring stalled for {STALL_TIMEOUT_S:.0f} s: {where}")
                 next_poll = now + DEATH_POLL_S
+            if self.status_line.active and now - status_at >= STATUS_PERIOD_S:
+                slave_step = node.step_of(SLAVE_NODE)
+                self.show_status(rate_hz=(slave_step - status_step) / (now - status_at))
+                status_at, status_step = now, slave_step
         self.spin_until(
             lambda: self.enable_message is not None,
             timeout_s=SERVICE_TIMEOUT_S,
@@ -234,10 +292,23 @@ class Run:
         if node.recorder_counts is not None:
             self.wait_for_recorder()
 
+    def show_status(self, *, rate_hz: float) -> None:
+        """One refresh of the status line from the latest heartbeats and the logs' late steps."""
+        controller = self.node.heartbeats[CONTROLLER_NODE].values
+        self.status_line.show(
+            status_text(
+                t=max(self.node.step_of(SLAVE_NODE), 0) * self.config.scenario.dt,
+                rate_hz=rate_hz,
+                error_norm=float(controller.get("error_norm", "nan")),
+                enabled=controller.get("enabled") == "True",
+                late=self.late_steps.update() if self.config.rtf > 0 else None,
+            )
+        )
+
     def wait_for_recorder(self) -> None:
         """Keep the publishers alive until the recorder wrote every step: an exiting publisher takes its
         unacknowledged samples along. RunError if the recorder makes no progress for ``STALL_TIMEOUT_S``."""
-        expected, node = self.node.recorder_expected(), self.node
+        expected, node = self.node.recorder_expected(self.config.scenario.n_steps), self.node
         last, progress_at = None, time.monotonic()
         while True:
             counts = json.loads(
@@ -270,36 +341,26 @@ def _interrupt(signum: int, frame: object) -> None:
     _signals_received.append(signum)
 
 
-def read_timing(timing_dir: Path, config: RunConfig) -> dict:
-    """The run's rate, overruns and latency from the master's and the slave's publish logs."""
-    n = config.scenario.n_steps
-    with np.load(timing_dir / "master.npz") as master, np.load(timing_dir / "slave.npz") as slave:
-        return timing_stats(
-            t0=float(master["t0"]),
-            master_published=master["published"][: n + 1],
-            slave_published=slave["published"][: n + 1],
-            dt=config.scenario.dt,
-            rtf=config.rtf,
-        )
-
-
-def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dict | None, str | None]:
+def launch(
+    config: RunConfig, *, save_path: str | None = None, status_line: StatusLine | None = None
+) -> tuple[int, dict | None, str | None]:
     """Run the graph once: (exit status, summary or None, error message or None)."""
     for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
         signal.signal(sig, _interrupt)
     if config.priority:  # before rclpy starts its threads, so that they inherit it: the supervisor must keep up
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
-    with tempfile.TemporaryDirectory(prefix="colpitts_timing_") as tmp:
-        timing_dir = Path(tmp)
+    status_line = status_line or StatusLine(sys.stdout, active=False)
+    with tempfile.TemporaryDirectory(prefix="colpitts_run_") as tmp:
+        log_dir = Path(tmp)
+        params_file = log_dir / "parameters.yaml"
+        params_file.write_text(yaml.safe_dump(node_parameters(config, log_dir=log_dir)))
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = SupervisorNode(
-            n_steps=config.scenario.n_steps, dt=config.scenario.dt, recording=config.record_dir is not None
-        )
-        processes = [NodeProcess(spec) for spec in node_specs(config, timing_dir=timing_dir)]
+        node = SupervisorNode(recording=config.record_dir is not None)
+        processes = [NodeProcess(spec) for spec in node_specs(config, params_file=params_file)]
         ring = [p for p in processes if p.name != RECORDER_NODE]
         recorder = [p for p in processes if p.name == RECORDER_NODE]
         status, error = 0, None
-        run = Run(config, node, processes)
+        run = Run(config, node, processes, late_steps=LateStepCounter(log_dir), status_line=status_line)
         try:
             run.execute()
         except RunError as failure:
@@ -307,6 +368,7 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
         except KeyboardInterrupt:
             status, error = 130, "interrupted"
         finally:
+            status_line.clear()
             stopped = stop(ring)
             stopped.update(stop(recorder, grace_s=30.0))
             run.spinner.close()
@@ -314,23 +376,24 @@ def launch(config: RunConfig, *, save_path: str | None = None) -> tuple[int, dic
             rclpy.try_shutdown()
         if status != 0:
             return status, None, error
-        failed = {name: code for name, code in stopped.items() if code != 0}
+        failed = {p.spec.label: stopped[p.name] for p in processes if stopped[p.name] != 0}
         if failed:
             return (
                 RUN_FAILED,
                 None,
-                "; ".join(f"node {name} ended with {describe_status(code)}" for name, code in failed.items()),
+                "; ".join(f"{label} ended with {describe_status(code)}" for label, code in failed.items()),
             )
-        record = node.record()
-        if save_path is not None:
-            save_states(save_path, record)
-        bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
-        summary = summarize(record, stats=read_timing(timing_dir, config), bag=bag)
-        summary["enable_response"] = run.enable_message
-        missing = missing_messages(record)
-        if missing:  # keep-last overflowed in the supervisor: the figures from the states are incomplete
-            return RUN_FAILED, summary, f"the supervisor missed messages (machine too busy?): {missing}"
-        return 0, summary, None
+        scenario = config.scenario
+        try:
+            record, stats = read_run(log_dir, n_steps=scenario.n_steps, dt=scenario.dt, rtf=config.rtf)
+        except IncompleteLogError as incomplete:
+            return RUN_FAILED, None, f"the run is incomplete: {incomplete}"
+    if save_path is not None:
+        save_states(save_path, record)
+    bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
+    summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
+    summary["enable_response"] = run.enable_message
+    return 0, summary, None
 
 
 def _state(text: str) -> tuple[float, float, float]:
@@ -345,6 +408,12 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     parser.add_argument("--duration", type=finite_float, default=70.0, help="sim time to run, s (default 70)")
     parser.add_argument("--rate", type=finite_float, default=1000.0, help="steps per second, 1/h (default 1000)")
     parser.add_argument("--rtf", type=finite_float, default=1.0, help="real-time factor, 0 = as fast as possible")
+    parser.add_argument(
+        "--layout",
+        choices=LAYOUTS,
+        default="composed",
+        help="composed: the ring nodes in one container process (default); separate: one process per node",
+    )
     parser.add_argument("--enable-at", type=finite_float, default=20.0, help="sim time of the enable call, s")
     parser.add_argument("--params", metavar="FILE.yaml", help="a --ros-args --params-file for the nodes")
     parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
@@ -380,6 +449,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         duration=args.duration,
         rate_hz=args.rate,
         rtf=args.rtf,
+        layout=args.layout,
         enable_at=args.enable_at,
         window=args.window,
         lead=args.lead,
@@ -394,7 +464,8 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
 
 def main(argv: Sequence[str] | None = None) -> int:
     config, as_json, save_path = parse_args(argv)
-    status, summary, error = launch(config, save_path=save_path)
+    status_line = StatusLine(sys.stdout, active=sys.stdout.isatty() and not as_json)
+    status, summary, error = launch(config, save_path=save_path, status_line=status_line)
     if error is not None:
         print(f"{PROG}: error: {error}", file=sys.stderr)
     if summary is not None:

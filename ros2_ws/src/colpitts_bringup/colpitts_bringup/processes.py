@@ -1,4 +1,4 @@
-"""Node processes of a run: start each as ``sys.executable -m <package> --ros-args ...``, watch, stop.
+"""The processes of a run (a node, or a container of nodes, each): start as ``python -m <module> ...``, watch, stop.
 
 Children start in their own session, so a Ctrl-C at the terminal reaches the
 launcher only and the launcher decides the order of shutdown (the recorder
@@ -18,12 +18,20 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """One node process: its ROS node name, the module run with ``python -m`` and its arguments."""
+    """One process: its name, the module run with ``python -m``, its arguments and the ROS nodes it holds."""
 
     name: str
     module: str
     args: tuple[str, ...] = ()
     fifo_priority: int = 0  # > 0: run under SCHED_FIFO at this priority (real-time runs on a busy machine)
+    nodes: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """How messages name the process: ``node colpitts_slave``, or ``container colpitts_container (...)``."""
+        if self.nodes == (self.name,):
+            return f"node {self.name}"
+        return f"container {self.name} ({', '.join(self.nodes)})"
 
 
 class NodeProcess:

@@ -1,7 +1,7 @@
-"""What a run produced, as received by the supervisor, and its summary.
+"""What a run produced, as the nodes published it (their publish logs), and its summary.
 
 Everything here is pure: arrays in, plain values out. The TSS is the core's
-``colpitts_core.cost.tss`` over the received states, so it equals the offline
+``colpitts_core.cost.tss`` over the published states, so it equals the offline
 simulator's for the same schedule when the run is the same scheme.
 """
 
@@ -17,7 +17,7 @@ from colpitts_core.cost import tss
 
 @dataclass(frozen=True)
 class RunRecord:
-    """States and inputs received during a run of ``n_steps`` steps of ``dt``.
+    """States and inputs published during a run of ``n_steps`` steps of ``dt``.
 
     master, slave : (N+1, 3) states at t_k = k dt; u : (N,); enabled : (N,) bool; gains : (N, 3) (k1, k2, k3).
     """
@@ -37,16 +37,6 @@ class RunRecord:
     def t(self) -> np.ndarray:
         """(N+1,) the step times."""
         return np.arange(self.n_steps + 1) * self.dt
-
-
-def missing_messages(record: RunRecord) -> dict[str, int]:
-    """How many states or inputs the supervisor did not receive (NaN rows), per kind; empty if none."""
-    counts = {
-        "master": int(np.isnan(record.master).any(axis=1).sum()),
-        "slave": int(np.isnan(record.slave).any(axis=1).sum()),
-        "u": int(np.isnan(record.u).sum()),
-    }
-    return {kind: n for kind, n in counts.items() if n}
 
 
 def changes(values: np.ndarray) -> np.ndarray:
@@ -78,56 +68,76 @@ def enable_timeline(record: RunRecord) -> list[dict]:
     ]
 
 
-def timing_stats(
-    *, t0: float, master_published: np.ndarray, slave_published: np.ndarray, dt: float, rtf: float
-) -> dict:
-    """Rate, overruns and latency of a run of N steps from the nodes' publish times (one monotonic clock).
+def late_steps(*, finished: np.ndarray, deadline: np.ndarray) -> np.ndarray:
+    """Which steps finished after their deadline: ``finished[k] > deadline[k]``, elementwise (the overruns)."""
+    return finished > deadline
+
+
+def timing_stats(*, released: np.ndarray, deadline: np.ndarray, finished: np.ndarray, rtf: float) -> dict:
+    """Rate, lateness and latency of a run of N steps from the nodes' publish times (one monotonic clock).
 
     Parameters
     ----------
-    t0 : float
-        When the master started (the release of step 0).
-    master_published, slave_published : ndarray, shape (N+1,)
-        When M_k and S_k were published.
-    dt, rtf : float
-        Step and real-time factor: step k is released at t0 + k dt / rtf and due at t0 + (k + 1) dt / rtf,
-        finished when S_{k+1} is published. Its latency is that time minus the publication of M_k.
+    released : ndarray, shape (N,)
+        When M_k was published (the master's log), k = 0..N-1.
+    deadline : ndarray, shape (N,)
+        When step k had to be finished, t0 + (k + 1) h / rtf (the master's log; NaN as fast as possible).
+    finished : ndarray, shape (N,)
+        When S_{k+1} was published (the slave's log): step k is finished then. Its latency is
+        ``finished - released``; it is late (an overrun) if ``finished > deadline``.
+    rtf : float
+        Real-time factor, 0 = as fast as possible (no deadlines: the lateness figures are None).
     """
-    finished = slave_published[1:]
-    latency_ms = 1e3 * (finished - master_published[:-1])
+    latency_ms = 1e3 * (finished - released)
     n = len(finished)
-    wall = float(finished[-1] - t0) if n else 0.0
-    overruns = None
-    if rtf > 0:
-        overruns = int(np.count_nonzero(finished > t0 + np.arange(1, n + 1) * dt / rtf))
-    return {
+    wall = float(finished[-1] - released[0]) if n else 0.0
+    stats = {
         "achieved_rate_hz": n / wall if wall > 0 else None,
         "wall_time_s": wall,
         "rtf": rtf,
-        "overruns": overruns,
+        "overruns": None,
+        "late_episodes": None,
+        "lateness_ms_max": None,
+        "caught_up": None,
         "latency_ms_p50": float(np.percentile(latency_ms, 50)) if n else None,
         "latency_ms_p99": float(np.percentile(latency_ms, 99)) if n else None,
         "latency_ms_max": float(latency_ms.max()) if n else None,
     }
+    if rtf > 0 and n:
+        late = late_steps(finished=finished, deadline=deadline)
+        stats["overruns"] = int(np.count_nonzero(late))
+        stats["late_episodes"] = int(late[0]) + int(np.count_nonzero(late[1:] & ~late[:-1]))
+        stats["lateness_ms_max"] = float(1e3 * np.max(finished - deadline))  # < 0: every step early
+        stats["caught_up"] = not bool(late[-1])  # back on schedule after the last late episode
+    return stats
 
 
-def summarize(record: RunRecord, *, stats: dict, bag: str | None) -> dict:
+TIMING_KEYS = (
+    "achieved_rate_hz",
+    "wall_time_s",
+    "rtf",
+    "overruns",
+    "late_episodes",
+    "lateness_ms_max",
+    "caught_up",
+    "latency_ms_p50",
+    "latency_ms_p99",
+    "latency_ms_max",
+)
+
+
+def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -> dict:
     """The run summary: the scheme's figures from ``record``, the timing ones from ``timing_stats``."""
     k_on = enable_step(record)
     error = record.master[-1] - record.slave[-1]
     return {
+        "layout": layout,
         "steps": record.n_steps,
         "dt": record.dt,
         "enable_step": k_on,
         "tss_after_enable": None if k_on is None else tss(record.master, record.slave, dt=record.dt, start_step=k_on),
         "final_error_norm": float(np.linalg.norm(error)),
-        "achieved_rate_hz": stats.get("achieved_rate_hz"),
-        "wall_time_s": stats.get("wall_time_s"),
-        "rtf": stats.get("rtf"),
-        "overruns": stats.get("overruns"),
-        "latency_ms_p50": stats.get("latency_ms_p50"),
-        "latency_ms_p99": stats.get("latency_ms_p99"),
-        "latency_ms_max": stats.get("latency_ms_max"),
+        **{key: stats.get(key) for key in TIMING_KEYS},
         "bag": bag,
         "gains": gains_timeline(record),
         "enable": enable_timeline(record),
@@ -141,12 +151,15 @@ def _number(value: object, fmt: str) -> str:
 def format_text(summary: dict) -> str:
     """The summary as a few human-readable lines."""
     lines = [
+        f"layout             {summary['layout']}",
         f"steps              {summary['steps']} (h = {summary['dt']} s)",
         f"enable_step        {_number(summary['enable_step'], 'd')}",
         f"tss_after_enable   {_number(summary['tss_after_enable'], '.6g')}",
         f"final_error_norm   {_number(summary['final_error_norm'], '.3e')}",
         f"achieved_rate_hz   {_number(summary['achieved_rate_hz'], '.1f')} (rtf {summary['rtf']})",
-        f"overruns           {_number(summary['overruns'], 'd')}",
+        f"overruns           {_number(summary['overruns'], 'd')} in {_number(summary['late_episodes'], 'd')} "
+        f"episodes, worst {_number(summary['lateness_ms_max'], '.3f')} ms late, "
+        f"caught up {'-' if summary['caught_up'] is None else ('yes' if summary['caught_up'] else 'no')}",
         f"latency_ms         p50 {_number(summary['latency_ms_p50'], '.3f')}, "
         f"p99 {_number(summary['latency_ms_p99'], '.3f')}, max {_number(summary['latency_ms_max'], '.3f')}",
         f"bag                {summary['bag'] or '-'}",
@@ -162,7 +175,7 @@ def format_text(summary: dict) -> str:
 
 
 def save_states(path: str, record: RunRecord) -> None:
-    """Write the received arrays to ``path`` (.npz): t, master, slave, u, enabled, gains, dt."""
+    """Write the published arrays to ``path`` (.npz): t, master, slave, u, enabled, gains, dt."""
     np.savez(
         path,
         t=record.t,

@@ -1,8 +1,10 @@
-"""Pieces every node of the ring shares: the non-finite fault, state messages, the spin-until-shutdown main.
+"""Pieces every node of the ring shares: parameter declarations, the connection check, the non-finite fault,
+state messages, and ``run``, the main of a node process or a node container.
 
 A node that would publish a non-finite value raises ``NonFiniteError`` from
-its callback instead; ``run`` logs it and returns exit status 1, so the
-launcher sees the node die and ends the run with a non-zero exit.
+its callback instead; ``run`` logs it under that node's name and returns exit
+status 1, so the launcher sees the process end and ends the run with a
+non-zero exit.
 """
 
 from __future__ import annotations
@@ -10,13 +12,12 @@ from __future__ import annotations
 import math
 import signal
 import sys
-import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
@@ -59,11 +60,15 @@ def declare_initial_state(node: Node, default: tuple[float, float, float], *, wh
 class NonFiniteError(RuntimeError):
     """A state or control value is NaN or infinite; the message says which and at which step."""
 
+    def __init__(self, node_name: str, message: str) -> None:
+        super().__init__(message)
+        self.node_name = node_name
 
-def check_finite(what: str, step: int, values: tuple[float, ...]) -> None:
-    """Raise ``NonFiniteError`` naming ``what`` and ``step`` if any of ``values`` is not finite."""
+
+def check_finite(node: Node, what: str, step: int, values: tuple[float, ...]) -> None:
+    """Raise ``NonFiniteError`` from ``node`` naming ``what`` and ``step`` if any of ``values`` is not finite."""
     if not all(math.isfinite(v) for v in values):
-        raise NonFiniteError(f"non-finite {what} at step {step}: {values!r}; not published, stopping")
+        raise NonFiniteError(node.get_name(), f"non-finite {what} at step {step}: {values!r}; not published, stopping")
 
 
 def declare_min_subscribers(node: Node, topic: str) -> int:
@@ -98,34 +103,6 @@ def connection_gap(
     return None
 
 
-class PublishLog:
-    """``time.perf_counter()`` (CLOCK_MONOTONIC, one clock for every process of the machine) of each message
-    a node publishes, written as .npz at shutdown to the node's ``timing_file`` parameter ('' = not kept).
-
-    The launcher compares the master's and the slave's logs: latency and overruns on one clock, no extra hop.
-    """
-
-    def __init__(self, node: Node) -> None:
-        node.declare_parameter(
-            "timing_file",
-            "",
-            ParameterDescriptor(
-                description="Where to write the publish times (.npz) at shutdown; empty: not kept.", read_only=True
-            ),
-        )
-        self.path = node.get_parameter("timing_file").value
-        self.published: list[float] = []
-
-    def mark(self) -> None:
-        """Record the publish time of the message about to be published."""
-        self.published.append(time.perf_counter())
-
-    def write(self, **extra: float) -> None:
-        """Write ``published`` (and ``extra`` scalars) to the timing file, if one was given."""
-        if self.path:
-            np.savez(self.path, published=np.asarray(self.published), **extra)
-
-
 def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[float, float, float]) -> OscillatorState:
     """Fill ``msg`` with the state at step ``step`` (t = step * dt, stamped with that sim time)."""
     t = step * dt
@@ -137,37 +114,39 @@ def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[fl
     return msg
 
 
-def run(make_node: Callable[[], Node], args: list[str] | None) -> int:
-    """The ``main`` of a ring node: init, construct, spin until SIGINT/SIGTERM or a fault; the exit status.
+def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> int:
+    """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
-    The node is spun by a ``Spinner``; a node with ``next_deadline()`` and ``on_deadline()`` methods
-    is woken at those times (the master's pacing).
-
-    A bad parameter (range, type, an inadmissible value) is one line on stderr and exit status 2.
+    One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
+    not know whether they share it. Returns the exit status: 0, or 1 after a fault (``NonFiniteError``
+    from a callback), or 2 for a bad parameter (range, type, an inadmissible value: one line on stderr).
     """
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
-    # spin loop polls ends the node between two messages instead.
+    # spin loop polls ends the nodes between two messages instead.
     stop_requested = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: list[Node] = []
     try:
-        node = make_node()
+        for node_class in node_classes:
+            nodes.append(node_class())
     except (ValueError, ParameterException) as error:
         print(f"{sys.argv[0]}: error: {error}", file=sys.stderr)
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
         return BAD_PARAMETER_EXIT_STATUS
-    spinner = Spinner(
-        node, deadline=getattr(node, "next_deadline", None), on_deadline=getattr(node, "on_deadline", None)
-    )
+    spinner = Spinner(nodes)
     status = 0
     try:
         spinner.spin(stop=lambda: bool(stop_requested))
     except NonFiniteError as error:
-        node.get_logger().error(str(error))
+        get_logger(error.node_name).error(str(error))
         status = FAULT_EXIT_STATUS
     finally:
         spinner.close()
-        node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
     return status

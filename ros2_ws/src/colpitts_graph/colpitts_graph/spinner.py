@@ -2,25 +2,37 @@
 
 rclpy's ``SingleThreadedExecutor`` rebuilds its wait set in Python for every
 callback it runs; with ~100 us per message that alone caps the ring far below
-the rate it needs. ``Spinner`` builds one wait set over the node's
-subscriptions, services and clients, waits on it, and takes *every* queued
-message of a ready subscription straight into its callback. Anything else
-that is ready (a service request, a client response) is left to a standard
-``SingleThreadedExecutor.spin_once(0)``, so parameter services, ``~/enable``
-and futures work exactly as with ``rclpy.spin``.
+the rate it needs. ``Spinner`` spins one or several nodes of one context (a
+node container spins the whole ring): it makes one wait set over their
+subscriptions, services, clients and timers once, waits on it, and takes
+*every* queued message of a ready subscription straight into its callback.
+Anything else that is ready (a service request, a client response, a timer)
+is left to a standard ``SingleThreadedExecutor.spin_once(0)``, so parameter
+services, ``~/enable``, timers and futures work exactly as with ``rclpy.spin``.
 
-Limits: the node's entities must all exist when the ``Spinner`` is made
-(timers and guard conditions are not waited on: a node that needs a periodic
-wakeup passes ``deadline``/``on_deadline`` instead); QoS event handlers and
-executor tasks (e.g. a future's done-callbacks) run only when the fallback
-executor runs, so callers poll ``future.done()`` instead. This uses rclpy's wait-set binding
+Nodes in one process hand their messages over intra-process: a message is in
+the reader's queue as soon as ``publish`` returns. So when the callbacks of a
+wake-up took anything, the spinner sweeps every subscription again at once
+(a take is cheap, a wait is not), until a sweep takes nothing or
+``SWEEP_BUDGET_S`` has passed; then it waits again. The budget matters as fast
+as possible, where the ring feeds itself and a sweep would never end: services
+and timers (the heartbeat) are seen only by a wait. With one node per process
+a sweep could find nothing the wait did not report, and it is skipped.
+
+A node with ``next_deadline()`` (a ``time.perf_counter()`` value or None) and
+``on_deadline()`` methods is woken at those times (the master's pacing).
+
+Limits: the nodes' entities must all exist when the ``Spinner`` is made;
+guard conditions and QoS event handlers are not waited on, and executor tasks
+(e.g. a future's done-callbacks) run only when the fallback executor runs, so
+callers poll ``future.done()`` instead. This uses rclpy's wait-set binding
 (``rclpy.impl.implementation_singleton``), the one the executors use.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 
 import rclpy
@@ -28,72 +40,96 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
+SWEEP_BUDGET_S = 0.005
+
 
 class Spinner:
-    """Spin ``node``: subscriptions taken in bulk, everything else through a standard executor.
+    """Spin ``nodes``: subscriptions taken in bulk, everything else through a standard executor.
 
     Parameters
     ----------
-    node : Node
-        With all its subscriptions, services and clients already created.
-    deadline : callable, optional
-        ``time.perf_counter()`` value of the next wakeup the node wants, or None for none.
-    on_deadline : callable, optional
-        Called once a wakeup time has passed.
+    nodes : sequence of Node
+        Of one context, with all their subscriptions, services, clients and timers already created.
     """
 
-    def __init__(
-        self,
-        node: Node,
-        *,
-        deadline: Callable[[], float | None] | None = None,
-        on_deadline: Callable[[], None] | None = None,
-    ) -> None:
-        self.node = node
-        self._deadline, self._on_deadline = deadline, on_deadline
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(node)
-        self._subs = list(node.subscriptions)
-        self._services = list(node.services)
-        self._clients = list(node.clients)
+    def __init__(self, nodes: Sequence[Node]) -> None:
+        self.nodes = list(nodes)
+        context = self.nodes[0].context
+        self.context = context
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in self.nodes:
+            self.executor.add_node(node)
+        subscriptions = [sub for node in self.nodes for sub in node.subscriptions]
+        services = [service for node in self.nodes for service in node.services]
+        clients = [client for node in self.nodes for client in node.clients]
+        timers = [timer for node in self.nodes for timer in node.timers]
         self._stack = ExitStack()
-        for entity in (*self._subs, *self._services, *self._clients):
+        for entity in (*subscriptions, *services, *clients, *timers):
             self._stack.enter_context(entity.handle)
-        self._stack.enter_context(node.context.handle)
+        self._stack.enter_context(context.handle)
+        # What the loop needs per subscription, looked up once.
+        self._takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback) for sub in subscriptions]
+        self._sub_handles = [sub.handle for sub in subscriptions]
+        self._service_handles = [service.handle for service in services]
+        self._client_handles = [client.handle for client in clients]
+        self._timer_handles = [timer.handle for timer in timers]
+        self._paced = [node for node in self.nodes if hasattr(node, "next_deadline")]
+        self._sweep = len(self.nodes) > 1
         self._wait_set = _rclpy.WaitSet(
-            len(self._subs), 0, 0, len(self._clients), len(self._services), 0, node.context.handle
+            len(subscriptions), 0, len(timers), len(clients), len(services), 0, context.handle
         )
 
     def close(self) -> None:
-        """Release the handles (before the node is destroyed)."""
+        """Release the handles (before the nodes are destroyed)."""
         self._stack.close()
         self.executor.shutdown(timeout_sec=0)
+
+    def _next_due(self) -> float | None:
+        dues = [due for node in self._paced if (due := node.next_deadline()) is not None]
+        return min(dues) if dues else None
 
     def spin_once(self, timeout_s: float) -> None:
         """Wait at most ``timeout_s`` (less if a deadline is due) and run whatever is ready."""
         wait_set = self._wait_set
-        if self._deadline is not None and (due := self._deadline()) is not None:
+        if (due := self._next_due()) is not None:
             timeout_s = max(0.0, min(timeout_s, due - time.perf_counter()))
         wait_set.clear_entities()
-        for sub in self._subs:
-            wait_set.add_subscription(sub.handle)
-        for service in self._services:
-            wait_set.add_service(service.handle)
-        for client in self._clients:
-            wait_set.add_client(client.handle)
+        for handle in self._sub_handles:
+            wait_set.add_subscription(handle)
+        for handle in self._service_handles:
+            wait_set.add_service(handle)
+        for handle in self._client_handles:
+            wait_set.add_client(handle)
+        for handle in self._timer_handles:
+            wait_set.add_timer(handle)
         wait_set.wait(round(timeout_s * 1e9))
-        other = bool(wait_set.get_ready_entities("service") or wait_set.get_ready_entities("client"))
-        for i, sub in enumerate(self._subs):
+        other = bool(
+            wait_set.get_ready_entities("service")
+            or wait_set.get_ready_entities("client")
+            or wait_set.get_ready_entities("timer")
+        )
+        took = False
+        for i, (handle, msg_type, raw, callback) in enumerate(self._takes):
             if wait_set.is_ready("subscription", i):
-                handle, msg_type, raw, callback = sub.handle, sub.msg_type, sub.raw, sub.callback
                 while (taken := handle.take_message(msg_type, raw)) is not None:
                     callback(taken[0])
-        if self._deadline is not None and (due := self._deadline()) is not None and time.perf_counter() >= due:
-            self._on_deadline()
+                    took = True
+        sweep_until = time.perf_counter() + SWEEP_BUDGET_S
+        while took and self._sweep and time.perf_counter() < sweep_until:
+            took = False
+            for handle, msg_type, raw, callback in self._takes:
+                while (taken := handle.take_message(msg_type, raw)) is not None:
+                    callback(taken[0])
+                    took = True
+        if self._paced:
+            now = time.perf_counter()
+            for node in self._paced:
+                if (due := node.next_deadline()) is not None and now >= due:
+                    node.on_deadline()
         if other:
             self.executor.spin_once(timeout_sec=0)
 
     def spin(self, *, stop: Callable[[], bool], poll_s: float = 0.1) -> None:
         """Spin until ``stop()`` is true (checked at least every ``poll_s``) or the context is shut down."""
-        while not stop() and rclpy.ok(context=self.node.context):
+        while not stop() and rclpy.ok(context=self.context):
             self.spin_once(poll_s)

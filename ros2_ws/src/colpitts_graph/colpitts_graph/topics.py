@@ -32,6 +32,7 @@ SLAVE_STATE_TOPIC = "/slave/state"
 CONTROL_TOPIC = "/controller/u"
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
+DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
 
 # Services.
 ENABLE_SERVICE = f"/{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
@@ -74,6 +75,14 @@ behind; keep-all on the reader side means the DDS threads keep queueing what the
 # Reliable publisher: matches rclpy's best-effort depth-1 TimeSource subscriptions and a reliable recorder.
 CLOCK_QOS = RING_QOS
 """QoS of the /clock publisher and of a recorder's /clock subscription."""
+
+DIAGNOSTICS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""QoS of /diagnostics: reliable, as diagnostics publishers are by default; 100 deep, ten seconds of heartbeats."""
 
 PARAMETER_EVENTS_QOS = qos_profile_parameter_events
 """rclpy's own /parameter_events profile (reliable, keep-last 1000, volatile)."""

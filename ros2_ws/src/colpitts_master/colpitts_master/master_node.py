@@ -7,14 +7,16 @@ by the slave states it receives. With rtf > 0, step k is released at
 t0 + (k - lead) h / rtf (the spinner wakes the node then): ``lead`` steps
 early, so that the ring has lead + 1 periods to finish step k (publish
 S_{k+1}) by its deadline t0 + (k + 1) h / rtf; with rtf = 0 as soon as the
-window allows. The publish times go to the ``timing_file`` at shutdown.
+window allows. Each M_k goes to the publish log with its publish time and
+that deadline; the heartbeat reports the last step published.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
-import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -22,8 +24,8 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
-    PublishLog,
     check_finite,
     connection_gap,
     declare_initial_state,
@@ -32,6 +34,7 @@ from colpitts_graph.node_support import (
     run,
     state_message,
 )
+from colpitts_graph.publish_log import STATE_RECORD, PublishLog
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
@@ -112,7 +115,8 @@ class MasterNode(Node):
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
         self._t0: float | None = None
-        self._log = PublishLog(self)
+        self._log = PublishLog(self, STATE_RECORD)
+        self._heartbeat = Heartbeat(self, self.status)
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""
@@ -130,7 +134,13 @@ class MasterNode(Node):
         response.success = True
         response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}, lead = {self._lead}"
         self.get_logger().info(response.message)
+        self._heartbeat.publish()
         return response
+
+    def status(self) -> Status:
+        """The heartbeat: the last step published (-1 before the start)."""
+        message = "running" if self._t0 is not None else "waiting for ~/start"
+        return DiagnosticStatus.OK, message, {"step": self._next - 1}
 
     def on_slave_state(self, msg: OscillatorState) -> None:
         """S_k arrived: the window moves on."""
@@ -146,17 +156,19 @@ class MasterNode(Node):
             due = int((time.perf_counter() - self._t0) * self._rtf / self._h) + self._lead
             limit = min(limit, due)
         a, b, c, d, e = self._params
+        period = self._h / self._rtf if self._rtf > 0.0 else math.nan
         while self._next <= limit:
             k = self._next
             state_message(self._msg, step=k, dt=self._h, state=self._state)
             self._clock_msg.clock = self._msg.header.stamp
             self._clock_pub.publish(self._clock_msg)
-            self._log.mark()  # before publishing: a run counts as complete once its messages were received
+            # Logged before publishing: a run counts as complete once its messages were received.
+            self._log.append(time.perf_counter(), self._t0 + (k + 1) * period, k, *self._state)
             self._state_pub.publish(self._msg)
             self._next = k + 1
             if k < self._last:
                 self._state = rk4_step(*self._state, 0.0, self._h, a, b, c, d, e)
-                check_finite("master state", k + 1, self._state)
+                check_finite(self, "master state", k + 1, self._state)
 
     def _window_end(self) -> int:
         """The last step the master may publish now: ``window`` steps past the slave, at most N."""
@@ -173,13 +185,13 @@ class MasterNode(Node):
         self._publish_due()
 
     def destroy_node(self) -> None:
-        """Write the publish times (and the start time t0 of step 0's deadline) before going."""
-        self._log.write(t0=self._t0 if self._t0 is not None else np.nan)
+        """Close the publish log before going."""
+        self._log.close()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(MasterNode, args)
+    return run([MasterNode], args)
 
 
 if __name__ == "__main__":

@@ -3,17 +3,23 @@
 It holds S_k and advances it only with U_k, the control input computed for
 step k (held over [t_k, t_k+1], one RK4 step of the core), then publishes
 S_{k+1}. S_0 is published by the start service once the ring is connected.
+Each S_k goes to the publish log with its publish time; the heartbeat
+reports the last step published.
 """
 
 from __future__ import annotations
 
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
-    PublishLog,
     check_finite,
     connection_gap,
     declare_initial_state,
@@ -22,6 +28,7 @@ from colpitts_graph.node_support import (
     run,
     state_message,
 )
+from colpitts_graph.publish_log import STATE_RECORD, PublishLog
 from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -42,7 +49,8 @@ class SlaveNode(Node):
         self.create_service(Trigger, "~/start", self.on_start)
         self._msg = OscillatorState()
         self._msg.header.frame_id = "slave"
-        self._log = PublishLog(self)
+        self._log = PublishLog(self, STATE_RECORD)
+        self._heartbeat = Heartbeat(self, self.status)
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
@@ -53,10 +61,17 @@ class SlaveNode(Node):
             response.success, response.message = False, f"not connected: {gap}"
         else:
             self._started = True
-            check_finite("slave state", 0, self._state)
+            check_finite(self, "slave state", 0, self._state)
             self._publish()
             response.success, response.message = True, "started: published S_0"
+            self._heartbeat.publish()
         return response
+
+    def status(self) -> Status:
+        """The heartbeat: the last step published (-1 before the start)."""
+        if not self._started:
+            return DiagnosticStatus.OK, "waiting for ~/start", {"step": -1}
+        return DiagnosticStatus.OK, f"waiting for U_{self._step}", {"step": self._step}
 
     def on_control(self, msg: ControlInput) -> None:
         """U_k for the current step k: advance to S_{k+1} and publish it; others are not ours."""
@@ -65,22 +80,23 @@ class SlaveNode(Node):
             return
         self._state = rk4_step(*self._state, msg.u, self._h, *self._params)
         self._step += 1
-        check_finite("slave state", self._step, self._state)
+        check_finite(self, "slave state", self._step, self._state)
         self._publish()
 
     def _publish(self) -> None:
         state_message(self._msg, step=self._step, dt=self._h, state=self._state)
-        self._log.mark()  # before publishing: a run counts as complete once its messages were received
+        # Logged before publishing: a run counts as complete once its messages were received.
+        self._log.append(time.perf_counter(), math.nan, self._step, *self._state)
         self._pub.publish(self._msg)
 
     def destroy_node(self) -> None:
-        """Write the publish times before going."""
-        self._log.write()
+        """Close the publish log before going."""
+        self._log.close()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(SlaveNode, args)
+    return run([SlaveNode], args)
 
 
 if __name__ == "__main__":
