@@ -1,7 +1,9 @@
-"""The graph as separate processes over DDS, through the launcher: scheme, synchronisation, faults, bad input.
+"""The graph over DDS through the launcher, in both layouts: scheme, synchronisation, faults, bad input.
 
-Runs are as fast as possible (rtf 0) and short; h = 0.01 s (rate 100) where the
-paper's scenario needs tens of seconds of sim time to synchronise.
+``composed`` runs the ring nodes in one container process, ``separate`` one
+process per node. Runs are as fast as possible (rtf 0) and short; h = 0.01 s
+(rate 100) where the paper's scenario needs tens of seconds of sim time to
+synchronise.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ pytestmark = pytest.mark.ros
 
 PAPER = Gains(k1=1.4077e-07, k3=2.4982)
 NODES = ("colpitts_master", "colpitts_slave", "backstepping_controller")
+LAYOUTS = ("composed", "separate")
 
 
 def launch(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
@@ -42,19 +45,24 @@ def run_json(tmp_path: Path, *args: str) -> tuple[dict, dict]:
     return json.loads(result.stdout), dict(np.load(states))
 
 
-@pytest.fixture(scope="module")
-def paper_run(tmp_path_factory):
+@pytest.fixture(scope="module", params=LAYOUTS)
+def paper_run(request, tmp_path_factory):
     """The paper's scenario at h = 0.01 s: 40 s, enabled by the supervisor's service call at 10 s."""
-    return run_json(
-        tmp_path_factory.mktemp("paper"), "--rate", "100", "--duration", "40", "--enable-at", "10", "--rtf", "0"
+    layout = request.param
+    summary, states = run_json(
+        tmp_path_factory.mktemp(f"paper_{layout}"),
+        *("--rate", "100", "--duration", "40", "--enable-at", "10", "--rtf", "0", "--layout", layout),
     )
+    assert summary["layout"] == layout
+    return summary, states
 
 
-def test_run_equals_offline_simulator_for_the_enable_step_that_took_effect(paper_run):
+def test_run_equals_offline_simulator_switched_on_exactly_at_enable_at(paper_run):
     summary, states = paper_run
     k_on = summary["enable_step"]
-    assert k_on is not None and 1000 <= k_on < 1100  # requested at sim time 10 s = step 1000
-    offline = simulate(Scenario.from_steps(dt=0.01, n_steps=4000, enable_step=k_on), PAPER)
+    assert k_on == 1000  # --enable-at 10 s = step 1000, exactly, though the ring runs as fast as it can
+    assert summary["enable_response"] == "enabled from step 1000 (t = 10.000000 s)"
+    offline = simulate(Scenario(dt=0.01, t_final=40.0, enable_at=10.0), PAPER)
     scale = np.maximum(1.0, np.abs(offline.slave))
     assert np.max(np.abs(states["slave"] - offline.slave) / scale) <= 1e-9
     assert np.max(np.abs(states["master"] - offline.master) / np.maximum(1.0, np.abs(offline.master))) <= 1e-9
@@ -81,14 +89,31 @@ def test_slave_synchronises_after_enabling(paper_run):
     assert summary["rtf"] == 0.0 and summary["overruns"] is None and summary["bag"] is None
 
 
-def test_two_runs_give_identical_state_sequences(tmp_path):
-    # Enabled before the start (--enable-at 0): the schedule itself is deterministic.
-    a_summary, a = run_json(tmp_path / "a", "--rate", "100", "--duration", "5", "--enable-at", "0", "--rtf", "0")
-    b_summary, b = run_json(tmp_path / "b", "--rate", "100", "--duration", "5", "--enable-at", "0", "--rtf", "0")
-    assert a_summary["enable_step"] == b_summary["enable_step"] == 0
-    for key in ("master", "slave", "u"):
-        assert np.array_equal(a[key], b[key]), key
-    assert not np.isnan(a["slave"]).any()
+def test_two_runs_of_each_layout_give_identical_state_sequences(tmp_path):
+    # The enable step is exact, so the whole schedule is deterministic: every run, either layout, same bits.
+    runs = [
+        run_json(
+            tmp_path / f"{layout}{i}",
+            "--rate",
+            "100",
+            "--duration",
+            "5",
+            "--enable-at",
+            "1",
+            "--rtf",
+            "0",
+            "--layout",
+            layout,
+        )
+        for layout in LAYOUTS
+        for i in range(2)
+    ]
+    (_, first), *others = runs
+    assert all(summary["enable_step"] == 100 for summary, _ in runs)
+    for _, other in others:
+        for key in ("master", "slave", "u", "enabled", "gains"):
+            assert np.array_equal(first[key], other[key]), key
+    assert not np.isnan(first["slave"]).any()
 
 
 def _children(pid: int) -> list[int]:
@@ -111,11 +136,23 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
-def _start_long_run(log: Path) -> tuple[subprocess.Popen, dict[int, str]]:
+def _start_long_run(log: Path, layout: str) -> tuple[subprocess.Popen, dict[int, str]]:
     """A long real-time run; returns once the master has started, with the node processes (pid -> command)."""
     with log.open("w") as stderr:
         launcher = subprocess.Popen(
-            [sys.executable, "-m", "colpitts_bringup", "--duration", "600", "--rtf", "1", "--enable-at", "1"],
+            [
+                sys.executable,
+                "-m",
+                "colpitts_bringup",
+                "--duration",
+                "600",
+                "--rtf",
+                "1",
+                "--enable-at",
+                "1",
+                "--layout",
+                layout,
+            ],
             stdout=subprocess.PIPE,
             stderr=stderr,
             text=True,
@@ -128,11 +165,20 @@ def _start_long_run(log: Path) -> tuple[subprocess.Popen, dict[int, str]]:
     return launcher, {pid: _cmdline(pid) for pid in _children(launcher.pid)}
 
 
-def test_a_killed_node_ends_the_run_naming_it(tmp_path):
+# The process holding the slave, and how the launcher names it.
+HOLDERS = {
+    "separate": ("-m colpitts_slave", "node colpitts_slave"),
+    "composed": ("-m colpitts_graph.container", "container colpitts_container (colpitts_master, colpitts_slave"),
+}
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
     log = tmp_path / "launcher.err"
-    launcher, children = _start_long_run(log)
+    launcher, children = _start_long_run(log, layout)
+    command, name = HOLDERS[layout]
     try:
-        slave = next(pid for pid, cmd in children.items() if "-m colpitts_slave" in cmd)
+        slave = next(pid for pid, cmd in children.items() if command in cmd)
         os.kill(slave, signal.SIGKILL)
         killed_at = time.monotonic()
         launcher.wait(timeout=60)
@@ -142,17 +188,44 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path):
             launcher.kill()
     err = log.read_text()
     assert launcher.returncode == 1
-    assert "node colpitts_slave" in err and "killed by SIGKILL" in err
+    assert f"{name}" in err and "died: killed by SIGKILL" in err
     assert "Traceback" not in err
     assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
     assert launcher.stdout.read() == ""  # no summary of a broken run
 
 
-def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
     log = tmp_path / "launcher.err"
-    launcher, children = _start_long_run(log)
+    launcher, children = _start_long_run(log, layout)
+    command, name = HOLDERS[layout]
     try:
-        assert len(children) == 3
+        slave = next(pid for pid, cmd in children.items() if command in cmd)
+        os.kill(slave, signal.SIGSTOP)
+        stopped_at = time.monotonic()
+        while "no heartbeat from" not in log.read_text():
+            assert launcher.poll() is None or "no heartbeat from" in log.read_text(), log.read_text()[-2000:]
+            assert time.monotonic() - stopped_at < 10, "a frozen node was not noticed"
+            time.sleep(0.02)
+        noticed_after = time.monotonic() - stopped_at
+        launcher.wait(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    err = log.read_text()
+    assert launcher.returncode == 1
+    assert noticed_after < 1.0 + 0.5  # within 1 s (+ the launcher's poll and this loop's, on a loaded CI machine)
+    assert "colpitts_slave" in err.split("no heartbeat from")[1].split(" for ")[0]
+    assert name in err and "frozen?" in err and "Traceback" not in err
+    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
+    log = tmp_path / "launcher.err"
+    launcher, children = _start_long_run(log, layout)
+    try:
+        assert len(children) == {"composed": 1, "separate": 3}[layout]
         launcher.send_signal(signal.SIGINT)
         launcher.wait(timeout=60)
     finally:
@@ -164,12 +237,17 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
 
 
-def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path):
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
     # k3 (x_m - x_s) overflows for x_s = -1e308: U_0 = inf.
-    result = launch("--rate", "100", "--duration", "2", "--enable-at", "0", "--rtf", "0", "--slave-x0=-1e308,0,0")
+    result = launch(
+        *("--rate", "100", "--duration", "2", "--enable-at", "0", "--rtf", "0", "--slave-x0=-1e308,0,0"),
+        *("--layout", layout),
+    )
     assert result.returncode == 1
-    assert "non-finite control input at step 0" in result.stderr
-    assert "node backstepping_controller" in result.stderr and "exit status 1" in result.stderr
+    assert "[backstepping_controller]: non-finite control input at step 0" in result.stderr
+    holder = {"separate": "node backstepping_controller", "composed": "container colpitts_container"}[layout]
+    assert holder in result.stderr and "exit status 1" in result.stderr
     assert "Traceback" not in result.stderr
     assert result.stdout == ""
 
@@ -187,6 +265,7 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path):
         (["--save-states", "/no/such/dir/s.npz"], "no such directory"),
         (["--priority", "10", "--rtf", "0"], "--priority needs"),
         (["--lead", "40"], "--lead < --window"),
+        (["--layout", "bogus"], "invalid choice: 'bogus'"),
         (["--bogus"], "unrecognized arguments"),
     ],
 )

@@ -51,10 +51,10 @@ def test_timelines_and_enable_step():
 
 def test_summary_tss_is_the_cores_from_the_enable_step():
     record = _record()
-    summary = summarize(record, stats={"rtf": 1.0}, bag="/x")
+    summary = summarize(record, stats={"rtf": 1.0}, layout="composed", bag="/x")
     assert summary["tss_after_enable"] == tss(record.master, record.slave, dt=0.5, start_step=2)
     assert summary["final_error_norm"] == pytest.approx(np.linalg.norm(record.master[-1] - record.slave[-1]))
-    assert summary["bag"] == "/x" and summary["steps"] == 6
+    assert summary["bag"] == "/x" and summary["steps"] == 6 and summary["layout"] == "composed"
     never = RunRecord(
         dt=0.5,
         master=record.master,
@@ -63,20 +63,40 @@ def test_summary_tss_is_the_cores_from_the_enable_step():
         enabled=np.zeros(6, dtype=bool),
         gains=record.gains,
     )
-    assert summarize(never, stats={}, bag=None)["tss_after_enable"] is None
-    assert "enable_step        -" in format_text(summarize(never, stats={}, bag=None))
+    assert summarize(never, stats={}, layout="separate", bag=None)["tss_after_enable"] is None
+    assert "enable_step        -" in format_text(summarize(never, stats={}, layout="separate", bag=None))
+
+
+def _deadlines(t0: float, h: float, rtf: float, n: int) -> np.ndarray:
+    """Step k due at t0 + (k + 1) h / rtf, as the master logs it (NaN as fast as possible)."""
+    return t0 + np.arange(1, n + 1) * h / rtf if rtf > 0 else np.full(n, np.nan)
 
 
 def test_timing_counts_overruns_against_each_steps_deadline():
-    # 4 steps of 1 ms at rtf 1 from t0 = 10 s; S_{k+1} due at 10 + (k + 1) ms.
+    # 4 steps of 1 ms at rtf 1 from t0 = 10 s; step k (S_{k+1}) due at 10 + (k + 1) ms.
     t0, h = 10.0, 1e-3
-    master = t0 + h * np.array([0.0, 1.0, 2.0, 3.0, 4.0])
-    slave = t0 + h * np.array([-0.5, 0.5, 2.5, 2.9, 3.8])  # step 1 (S_2 at 2.5 ms) late, the others on time
-    stats = timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=1.0)
-    assert stats["overruns"] == 1
+    released = t0 + h * np.array([0.0, 1.0, 2.0, 3.0])
+    finished = t0 + h * np.array([0.5, 2.5, 2.9, 3.8])  # step 1 (S_2 at 2.5 ms) late, the others on time
+    stats = timing_stats(released=released, deadline=_deadlines(t0, h, 1.0, 4), finished=finished, rtf=1.0)
+    assert stats["overruns"] == 1 and stats["late_episodes"] == 1 and stats["caught_up"] is True
+    assert stats["lateness_ms_max"] == pytest.approx(0.5)
     assert stats["latency_ms_p50"] == pytest.approx(np.median([0.5, 1.5, 0.9, 0.8]))
     assert stats["latency_ms_max"] == pytest.approx(1.5)
     assert stats["achieved_rate_hz"] == pytest.approx(4 / 3.8e-3)
-    # At half speed the deadlines are twice as far apart: nothing late.
-    assert timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=0.5)["overruns"] == 0
-    assert timing_stats(t0=t0, master_published=master, slave_published=slave, dt=h, rtf=0.0)["overruns"] is None
+    # At half speed the deadlines are twice as far apart: nothing late, every step early.
+    slow = timing_stats(released=released, deadline=_deadlines(t0, h, 0.5, 4), finished=finished, rtf=0.5)
+    assert slow["overruns"] == 0 and slow["late_episodes"] == 0 and slow["lateness_ms_max"] < 0
+    fast = timing_stats(released=released, deadline=_deadlines(t0, h, 0.0, 4), finished=finished, rtf=0.0)
+    assert fast["overruns"] is None and fast["late_episodes"] is None and fast["caught_up"] is None
+
+
+def test_timing_counts_late_episodes_and_whether_the_run_caught_up():
+    t0, h, n = 0.0, 1e-3, 8
+    deadline = _deadlines(t0, h, 1.0, n)
+    late = np.array([True, True, False, False, True, False, True, True])
+    finished = deadline + np.where(late, 2e-4, -2e-4)
+    stats = timing_stats(released=deadline - h, deadline=deadline, finished=finished, rtf=1.0)
+    assert stats["overruns"] == 5 and stats["late_episodes"] == 3
+    assert stats["caught_up"] is False  # the last step was late
+    stats = timing_stats(released=deadline - h, deadline=deadline, finished=finished - late * 4e-4, rtf=1.0)
+    assert stats["overruns"] == 0 and stats["caught_up"] is True

@@ -61,13 +61,17 @@ def first_dead(processes: list[NodeProcess]) -> NodeProcess | None:
 
 
 def stop(processes: list[NodeProcess], *, grace_s: float = 5.0) -> dict[str, int]:
-    """SIGINT all of ``processes`` at once, SIGTERM after ``grace_s``, SIGKILL after another; name -> status."""
+    """SIGINT all of ``processes`` at once, SIGTERM after ``grace_s``, SIGKILL after another; name -> status.
+
+    Each signal goes with a SIGCONT, so that a stopped (frozen) process can end as cleanly as the others.
+    """
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         alive = [p for p in processes if p.exit_status() is None]
         if not alive:
             break
         for p in alive:
             p.popen.send_signal(sig)
+            p.popen.send_signal(signal.SIGCONT)
         deadline = time.monotonic() + grace_s
         while time.monotonic() < deadline and any(p.exit_status() is None for p in alive):
             time.sleep(0.02)
