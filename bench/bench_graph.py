@@ -1,41 +1,69 @@
-"""The node graph through the launcher: as-fast-as-possible step rate and a real-time 1 kHz run.
+"""The node graph through the launcher, both layouts side by side: as fast as possible, and 1 kHz real time.
 
-Each row is one ``python -m colpitts_bringup ... --json`` run of the three ring
-nodes (plus the launcher's supervisor, which receives every message), no
-recorder, h = 1 ms. Latency: master publishes M_k -> slave publishes S_{k+1}
-(controller and slave in between), both read on CLOCK_MONOTONIC; an overrun is
-a step whose S_{k+1} was published after its deadline t0 + (k + 1) h. In real
-time the master releases M_k ``lead`` steps before t_k (pipelining slack); the
-FIFO row runs the nodes and the launcher under SCHED_FIFO priority 10 (``--priority``).
+Each row is one ``python -m colpitts_bringup ... --json`` run, h = 1 ms. Latency:
+master publishes M_k -> slave publishes S_{k+1} (controller and slave in
+between), both on CLOCK_MONOTONIC; a step is late (an overrun) when S_{k+1} is
+published after t0 + (k + 1) h; an episode is a run of consecutive late steps.
+In real time the master releases M_k ``lead`` (2) steps before t_k. "wall" is
+the launcher's whole run, start-up and shutdown included (what ``make demo``
+takes).
+
+With ``COLPITTS_BASELINE=DIR`` (a checkout of an earlier commit, built), the
+same runs of that tree's launcher are measured in the same session, as rows
+marked "baseline" (its one layout is one process per node).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import time
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+AFAP = ["--duration", "20", "--rtf", "0", "--enable-at", "5"]
+REAL_TIME_70 = ["--duration", "70", "--rtf", "1", "--enable-at", "20"]
+REAL_TIME_20 = ["--duration", "20", "--rtf", "1", "--enable-at", "5"]
 
 RUNS = [
-    ("as fast as possible", ["--duration", "20", "--rtf", "0", "--enable-at", "5"]),
-    ("real time, lead 0", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "0"]),
-    ("real time, lead 2", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "2"]),
-    ("real time, lead 8", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--lead", "8"]),
-    ("real time, lead 2, FIFO", ["--duration", "20", "--rtf", "1", "--enable-at", "5", "--priority", "10"]),
+    ("composed, as fast as possible", ["--layout", "composed", *AFAP], ">= 3000 steps/s, >= 2x separate"),
+    ("separate, as fast as possible", ["--layout", "separate", *AFAP], "-"),
+    ("baseline, as fast as possible", AFAP, "-"),
+    ("composed, 1 kHz, 70 s", ["--layout", "composed", *REAL_TIME_70], "<= 0.1 % late, wall <= 75 s"),
+    ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 0.5 % late"),
+    ("separate, 1 kHz, 20 s", ["--layout", "separate", *REAL_TIME_20], "better than baseline"),
+    ("baseline, 1 kHz, 20 s", REAL_TIME_20, "-"),
 ]
-TARGETS = {"as fast as possible": ">= 1500 steps/s"} | {name: "1 kHz, 0 overruns" for name, _ in RUNS[1:]}
 
 
-def launch(args: list[str]) -> dict:
-    result = subprocess.run(
-        [sys.executable, "-m", "colpitts_bringup", *args, "--json"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+def _baseline_command() -> list[str] | None:
+    root = os.environ.get("COLPITTS_BASELINE")
+    if not root:
+        return None
+    # A clean environment: the baseline's env.sh sets up its own overlay, nothing of this tree may leak in.
+    keep = {k: os.environ[k] for k in ("PATH", "HOME", "ROS_DOMAIN_ID") if k in os.environ}
+    env = [f"{k}={v}" for k, v in keep.items()] + ["COLPITTS_SKIP_SETUP=1"]
+    return ["env", "-i", *env, str(Path(root) / "env.sh"), "python", "-m", "colpitts_bringup"]
+
+
+def launch(name: str, args: list[str], bag_dir: Path) -> dict | None:
+    if name.startswith("baseline"):
+        command = _baseline_command()
+        if command is None:
+            return None
+    else:
+        command = [sys.executable, "-m", "colpitts_bringup"]
+    if args and args[-1] == "--record":
+        args = [*args, str(bag_dir / name.replace(" ", "_").replace(",", ""))]
+    started = time.perf_counter()
+    result = subprocess.run([*command, *args, "--json"], capture_output=True, text=True, timeout=900, check=False)
     if result.returncode != 0:
-        raise RuntimeError(f"launcher failed ({result.returncode}): {result.stderr[-2000:]}")
-    return json.loads(result.stdout)
+        raise RuntimeError(f"{name}: launcher failed ({result.returncode}): {result.stderr[-2000:]}")
+    summary = json.loads(result.stdout)
+    summary["launcher_wall_s"] = time.perf_counter() - started
+    return summary
 
 
 def _cell(value: object, fmt: str) -> str:
@@ -44,17 +72,25 @@ def _cell(value: object, fmt: str) -> str:
 
 def main() -> None:
     print(
-        f"{'run':<24} {'steps':>6} {'steps/s':>8} {'overruns':>9} {'lat p50 ms':>10} {'lat p99 ms':>10} "
-        f"{'lat max ms':>10}  target"
+        f"{'run':<34} {'steps/s':>8} {'late':>6} {'late %':>7} {'episodes':>8} {'worst ms':>8} {'caught up':>9} "
+        f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7}  target"
     )
-    for name, args in RUNS:
-        s = launch(args)
-        print(
-            f"{name:<24} {s['steps']:>6} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(s['overruns'], 'd'):>9} "
-            f"{_cell(s['latency_ms_p50'], '.3f'):>10} {_cell(s['latency_ms_p99'], '.3f'):>10} "
-            f"{_cell(s['latency_ms_max'], '.3f'):>10}  {TARGETS[name]}"
-        )
-    print("(reference from the issue: a naive rclpy ring with the default executor, ~670 steps/s here)")
+    with TemporaryDirectory(prefix="bench_graph_") as tmp:
+        for name, args, target in RUNS:
+            s = launch(name, args, Path(tmp))
+            if s is None:
+                print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
+                continue
+            late = s["overruns"]
+            share = None if late is None else 100.0 * late / s["steps"]
+            caught_up = s.get("caught_up")
+            print(
+                f"{name:<34} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(late, 'd'):>6} {_cell(share, '.3f'):>7} "
+                f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
+                f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
+                f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
+                f"{s['launcher_wall_s']:>7.1f}  {target}"
+            )
 
 
 if __name__ == "__main__":

@@ -24,9 +24,9 @@ pytestmark = pytest.mark.ros
 STEP_TOPICS = ("/master/state", "/slave/state", "/controller/u")
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    bag = tmp_path_factory.mktemp("launch") / "run"
+@pytest.fixture(scope="module", params=("composed", "separate"))
+def run(request, tmp_path_factory):
+    bag = tmp_path_factory.mktemp(f"launch_{request.param}") / "run"
     result = subprocess.run(
         [
             sys.executable,
@@ -41,6 +41,8 @@ def run(tmp_path_factory):
             "--record",
             str(bag),
             "--json",
+            "--layout",
+            request.param,
         ],
         capture_output=True,
         text=True,

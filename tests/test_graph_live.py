@@ -1,9 +1,9 @@
 """A live run, changed from outside while it runs: gains through the parameter services, the enable service.
 
-One graph runs in real time (rtf 2, h = 0.01 s, 50 s of sim time); this test
-process and a ``colpitts_bringup.param`` process act on it mid-run, then the
-saved states and the summary are checked. The last test starts a controller
-alone, before any graph exists.
+One graph per layout (composed, separate) runs in real time (rtf 2, h = 0.01 s,
+30 s of sim time); this test process and a ``colpitts_bringup.param`` process
+act on it mid-run, then the saved states and the summary are checked. The last
+test starts a controller alone, before any graph exists.
 """
 
 from __future__ import annotations
@@ -84,9 +84,9 @@ class Observer:
         return tuple(v.double_value for v in response.values)
 
 
-@pytest.fixture(scope="module")
-def live(tmp_path_factory):
-    states = tmp_path_factory.mktemp("live") / "states.npz"
+@pytest.fixture(scope="module", params=("composed", "separate"))
+def live(request, tmp_path_factory):
+    states = tmp_path_factory.mktemp(f"live_{request.param}") / "states.npz"
     rclpy.init()
     observer = Observer()
     launcher = subprocess.Popen(
@@ -105,6 +105,8 @@ def live(tmp_path_factory):
             "--json",
             "--save-states",
             str(states),
+            "--layout",
+            request.param,
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -185,6 +187,7 @@ def test_enable_twice_disable_and_reenable(live):
     off, on = _step(actions["disable"].message), _step(actions["reenable"].message)
     assert on < summary["steps"] - 100, "the run ended before the checks were done (machine too loaded?)"
     k_on = summary["enable_step"]
+    assert k_on == 100  # --enable-at 1 s at h = 0.01 s, exactly
     assert [(e["step"], e["enabled"]) for e in summary["enable"]] == [
         (0, False),
         (k_on, True),

@@ -1,0 +1,108 @@
+"""The launcher's layouts and its reading of the publish logs, in this process (no ROS graph)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from colpitts_bringup.launcher import NODE_PACKAGES, RunConfig, node_parameters, node_specs
+from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
+from colpitts_graph.container import ComponentError, load_node_class, main
+from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
+
+RING = ("colpitts_master", "colpitts_slave", "backstepping_controller")
+
+
+def test_composed_is_one_container_of_the_three_node_classes_and_separate_one_process_each(tmp_path):
+    params = tmp_path / "p.yaml"
+    composed = node_specs(RunConfig(layout="composed"), params_file=params)
+    assert [(s.name, s.module, s.nodes) for s in composed] == [("colpitts_container", "colpitts_graph.container", RING)]
+    components = composed[0].args[: composed[0].args.index("--ros-args")]
+    assert [load_node_class(c).__name__ for c in components] == ["MasterNode", "SlaveNode", "ControllerNode"]
+    separate = node_specs(RunConfig(layout="separate", record_dir=str(tmp_path / "bag")), params_file=params)
+    assert [(s.module, s.nodes) for s in separate] == [
+        *((NODE_PACKAGES[n][0], (n,)) for n in RING),
+        ("colpitts_recorder", ("colpitts_recorder",)),
+    ]
+    for spec in (*composed, *separate[:3]):  # the same parameters either way
+        assert spec.args[-3:] == ("--ros-args", "--params-file", str(params))
+    assert separate[1].label == "node colpitts_slave"
+    assert composed[0].label.startswith("container colpitts_container (colpitts_master, colpitts_slave")
+
+
+def test_node_parameters_are_keyed_by_node_and_switch_on_at_the_exact_step(tmp_path):
+    config = RunConfig(duration=3.0, rate_hz=100.0, enable_at=1.5, rtf=0.0, slave_x0=(1.0, 2.0, 3.0))
+    document = node_parameters(config, log_dir=tmp_path)
+    master = document["/colpitts_master"]["ros__parameters"]
+    slave = document["/colpitts_slave"]["ros__parameters"]
+    controller = document["/backstepping_controller"]["ros__parameters"]
+    assert controller["enable_step"] == 150 and master["steps"] == 300 and master["rtf"] == 0.0
+    assert slave["initial_state"] == [1.0, 2.0, 3.0] and "initial_state" not in master
+    assert {p["publish_log"] for p in (master, slave, controller)} == {str(log_path(tmp_path, n)) for n in RING}
+    # Matches each publisher waits for: the ring's own subscribers, and the recorder when recording.
+    assert (master["min_subscribers"], slave["min_subscribers"], controller["min_subscribers"]) == (1, 2, 1)
+    recording = node_parameters(RunConfig(record_dir=str(tmp_path / "bag")), log_dir=tmp_path)
+    assert recording["/colpitts_slave"]["ros__parameters"]["min_subscribers"] == 3
+
+
+def test_an_unknown_layout_is_refused():
+    with pytest.raises(ValueError, match="--layout must be one of composed, separate"):
+        RunConfig(layout="threads")
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("colpitts_master.master_node", "a component is MODULE:CLASS"),
+        ("no_such_package.module:Node", "cannot import 'no_such_package.module'"),
+        ("colpitts_master.master_node:PAPER_PARAMS", "is not a rclpy Node subclass"),
+    ],
+)
+def test_container_refuses_a_bad_component_in_one_line(spec, message, capsys):
+    with pytest.raises(ComponentError, match=message):
+        load_node_class(spec)
+    assert main(["container", spec, "--ros-args", "-p", "x:=1"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def _write(path: Path, dtype: np.dtype, rows: list[tuple]) -> None:
+    with path.open("ab") as file:
+        file.write(np.array(rows, dtype=dtype).tobytes())
+
+
+def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset()) -> None:
+    """Logs of an n-step run at 1 kHz from t0 = 100 s: step k due at 100 + (k + 1) ms, late if k in ``late``."""
+    t0, h = 100.0, 1e-3
+    master = [(t0 + k * h, t0 + (k + 1) * h, k, k, 0.0, 0.0) for k in range(n + 1)]
+    slave = [(t0 + k * h + (3e-4 if k - 1 in late else -3e-4), np.nan, k, 0.0, 0.0, 0.0) for k in range(n + 1)]
+    control = [(t0 + k * h, k, 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
+    _write(log_path(tmp_path, "colpitts_master"), STATE_RECORD, master)
+    _write(log_path(tmp_path, "colpitts_slave"), STATE_RECORD, slave)
+    _write(log_path(tmp_path, "backstepping_controller"), CONTROL_RECORD, control)
+
+
+def test_read_run_gives_the_published_arrays_and_the_timing(tmp_path):
+    _logs(tmp_path, 6, late={1, 2, 4})
+    record, stats = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
+    assert record.master[:, 0].tolist() == list(range(7)) and record.u.tolist() == [0.5 * k for k in range(6)]
+    assert record.enabled.tolist() == [False, False, True, True, True, True]
+    assert record.gains.tolist() == [[0.1, 0.0, 2.0]] * 6
+    assert stats["overruns"] == 3 and stats["late_episodes"] == 2 and stats["caught_up"] is True
+    assert stats["lateness_ms_max"] == pytest.approx(0.3)
+
+
+def test_read_run_refuses_a_log_with_a_missing_step(tmp_path):
+    _logs(tmp_path, 6)
+    with pytest.raises(IncompleteLogError, match="node colpitts_master logged 7 of the run's 8 messages"):
+        read_run(tmp_path, n_steps=7, dt=1e-3, rtf=1.0)
+
+
+def test_late_step_counter_reads_only_what_was_appended(tmp_path):
+    counter = LateStepCounter(tmp_path)
+    assert counter.update() == 0  # no logs yet
+    _logs(tmp_path, 4, late={0, 3})
+    assert counter.update() == 2
+    assert counter.update() == 2  # nothing new, nothing counted twice
