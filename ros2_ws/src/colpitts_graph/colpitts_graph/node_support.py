@@ -9,6 +9,7 @@ non-zero exit.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -138,6 +139,10 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
         rclpy.try_shutdown()
         return BAD_PARAMETER_EXIT_STATUS
     spinner = Spinner(nodes)
+    # Everything made so far (the imports, rclpy, the nodes: ~70,000 objects) lives as long as the process;
+    # frozen, it is no longer traversed by the collector, whose full passes took 15-17 ms in the middle of a
+    # run (and each young pass over 1 ms): as many late steps at 1 kHz.
+    gc.freeze()
     status = 0
     try:
         spinner.spin(stop=lambda: bool(stop_requested))

@@ -5,10 +5,14 @@ callback it runs; with ~100 us per message that alone caps the ring far below
 the rate it needs. ``Spinner`` spins one or several nodes of one context (a
 node container spins the whole ring): it makes one wait set over their
 subscriptions, services, clients and timers once, waits on it, and takes
-*every* queued message of a ready subscription straight into its callback.
-Anything else that is ready (a service request, a client response, a timer)
-is left to a standard ``SingleThreadedExecutor.spin_once(0)``, so parameter
-services, ``~/enable``, timers and futures work exactly as with ``rclpy.spin``.
+*every* queued message of a ready subscription straight into its callback,
+and calls a ready timer's callback directly too (the heartbeat fires 10 times
+a second in every node). Anything else that is ready (a service request, a
+client response) is left to a standard ``SingleThreadedExecutor.spin_once(0)``,
+so parameter services, ``~/enable`` and futures work exactly as with
+``rclpy.spin``; that executor rebuilds its wait set over every entity of every
+node each time (0.3 ms, 1.2 ms at the 99th percentile, in the container), too
+much to pay 30 times a second.
 
 Nodes in one process hand their messages over intra-process: a message is in
 the reader's queue as soon as ``publish`` returns. So when the callbacks of a
@@ -73,6 +77,7 @@ class Spinner:
         self._service_handles = [service.handle for service in services]
         self._client_handles = [client.handle for client in clients]
         self._timer_handles = [timer.handle for timer in timers]
+        self._timer_callbacks = [timer.callback for timer in timers]
         self._paced = [node for node in self.nodes if hasattr(node, "next_deadline")]
         self._sweep = len(self.nodes) > 1
         self._wait_set = _rclpy.WaitSet(
@@ -103,11 +108,7 @@ class Spinner:
         for handle in self._timer_handles:
             wait_set.add_timer(handle)
         wait_set.wait(round(timeout_s * 1e9))
-        other = bool(
-            wait_set.get_ready_entities("service")
-            or wait_set.get_ready_entities("client")
-            or wait_set.get_ready_entities("timer")
-        )
+        other = bool(wait_set.get_ready_entities("service") or wait_set.get_ready_entities("client"))
         took = False
         for i, (handle, msg_type, raw, callback) in enumerate(self._takes):
             if wait_set.is_ready("subscription", i):
@@ -126,6 +127,11 @@ class Spinner:
             for node in self._paced:
                 if (due := node.next_deadline()) is not None and now >= due:
                     node.on_deadline()
+        for i, handle in enumerate(self._timer_handles):
+            # is_timer_ready: a cancelled timer can be reported ready (rclpy's executor checks it too).
+            if wait_set.is_ready("timer", i) and handle.is_timer_ready():
+                handle.call_timer()
+                self._timer_callbacks[i]()
         if other:
             self.executor.spin_once(timeout_sec=0)
 

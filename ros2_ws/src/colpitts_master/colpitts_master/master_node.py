@@ -129,11 +129,12 @@ class MasterNode(Node):
         if gap is not None:
             response.success, response.message = False, f"not connected: {gap}"
             return response
-        self._t0 = time.perf_counter()
-        self._publish_due()
         response.success = True
         response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}, lead = {self._lead}"
+        # Logged before t0: a process's first log line took 31 ms here, which would make the first steps late.
         self.get_logger().info(response.message)
+        self._t0 = time.perf_counter()
+        self._publish_due()
         self._heartbeat.publish()
         return response
 
