@@ -48,8 +48,11 @@ PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
 # The master may publish step k only once the slave has published step k - DEFAULT_WINDOW + 1.
 DEFAULT_WINDOW = 32
-# In real time the master publishes M_k (and /clock t_k) this many steps before t_k (see colpitts_master).
-DEFAULT_LEAD = 2
+# In real time the master publishes M_k (and /clock t_k) this many steps before t_k (see colpitts_master): the
+# ring has lead + 1 periods to finish a step, so a wake-up delayed by a few ms (seen up to 6 ms on an idle 2-core
+# VM) does not make it late. Composed, 1 kHz, 20 s, two runs each side by side: lead 2 81-100 late steps,
+# lead 5 2-18, lead 10 1-2. Sim time (/clock) therefore leads the wall clock by up to lead * h: 10 ms at 1 kHz.
+DEFAULT_LEAD = 10
 RING_DEPTH = 10_000
 
 RING_QOS = QoSProfile(
@@ -72,9 +75,15 @@ behind; keep-all on the reader side means the DDS threads keep queueing what the
 (a keep-last 1000 reader lost states after one starved second). Compatible with the RING_QOS publishers.
 """
 
-# Reliable publisher: matches rclpy's best-effort depth-1 TimeSource subscriptions and a reliable recorder.
 CLOCK_QOS = RING_QOS
-"""QoS of the /clock publisher and of a recorder's /clock subscription."""
+"""QoS of the /clock publisher (every step) and of a recorder's /clock subscription.
+
+Reliable and deep, unlike the best-effort depth-1 /clock of rclcpp's ClockQoS that simulators use: a reliable
+writer serves both rclpy's TimeSource (best effort, depth 1: it gets the latest tick, never waits) and a
+recorder that must log every tick (reliable, its holes repaired). Best effort would save nothing here: the
+composed ring ran 9.7-10.8 k steps/s with a best-effort depth-1 /clock and 10.2-10.9 k with this one (as fast as
+possible, three runs each side by side), since a writer without reliable readers keeps no acknowledgement state.
+"""
 
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
