@@ -138,6 +138,11 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
             node.destroy_node()
         rclpy.try_shutdown()
         return BAD_PARAMETER_EXIT_STATUS
+    for node in nodes:
+        # Also warms the logging path up: a process's first log line took 31 ms here, a node's first 1 ms,
+        # which in the middle of a real-time run (the controller's "enabled from step ...") is late steps.
+        others = [other.get_name() for other in nodes if other is not node]
+        node.get_logger().info(f"ready, in one process with {', '.join(others)}" if others else "ready")
     spinner = Spinner(nodes)
     # Everything made so far (the imports, rclpy, the nodes: ~70,000 objects) lives as long as the process;
     # frozen, it is no longer traversed by the collector, whose full passes took 15-17 ms in the middle of a

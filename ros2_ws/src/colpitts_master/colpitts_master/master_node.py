@@ -131,8 +131,7 @@ class MasterNode(Node):
             return response
         response.success = True
         response.message = f"started: h = {self._h} s, rtf = {self._rtf}, window = {self._window}, lead = {self._lead}"
-        # Logged before t0: a process's first log line took 31 ms here, which would make the first steps late.
-        self.get_logger().info(response.message)
+        self.get_logger().info(response.message)  # before t0: a log line costs up to a millisecond
         self._t0 = time.perf_counter()
         self._publish_due()
         self._heartbeat.publish()
