@@ -4,7 +4,7 @@ Each row is one ``python -m colpitts_bringup ... --json`` run, h = 1 ms. Latency
 master publishes M_k -> slave publishes S_{k+1} (controller and slave in
 between), both on CLOCK_MONOTONIC; a step is late (an overrun) when S_{k+1} is
 published after t0 + (k + 1) h; an episode is a run of consecutive late steps.
-In real time the master releases M_k ``lead`` (2) steps before t_k. "wall" is
+In real time the master releases M_k ``lead`` (default 10) steps before t_k. "wall" is
 the launcher's whole run, start-up and shutdown included (what ``make demo``
 takes).
 
@@ -35,6 +35,9 @@ RUNS = [
     ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 0.5 % late"),
     ("separate, 1 kHz, 20 s", ["--layout", "separate", *REAL_TIME_20], "better than baseline"),
     ("baseline, 1 kHz, 20 s", REAL_TIME_20, "-"),
+    # The baseline's lead (2), to tell the lead's share from the rest.
+    ("composed, 1 kHz, 20 s, lead 2", ["--layout", "composed", *REAL_TIME_20, "--lead", "2"], "-"),
+    ("separate, 1 kHz, 20 s, lead 2", ["--layout", "separate", *REAL_TIME_20, "--lead", "2"], "-"),
 ]
 
 

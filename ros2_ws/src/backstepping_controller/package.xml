@@ -13,6 +13,7 @@
   <exec_depend>colpitts_core</exec_depend>
   <exec_depend>colpitts_graph</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
 
   <export>
