@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -172,20 +173,26 @@ HOLDERS = {
 }
 
 
-@pytest.mark.parametrize("layout", LAYOUTS)
-def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
-    log = tmp_path / "launcher.err"
+@contextmanager
+def _slave_signalled(log: Path, layout: str, sig: signal.Signals):
+    """A long run whose slave's process got ``sig``: (launcher, node processes, when); the launcher is gone after."""
     launcher, children = _start_long_run(log, layout)
-    command, name = HOLDERS[layout]
+    command, _ = HOLDERS[layout]
     try:
-        slave = next(pid for pid, cmd in children.items() if command in cmd)
-        os.kill(slave, signal.SIGKILL)
-        killed_at = time.monotonic()
-        launcher.wait(timeout=60)
-        assert time.monotonic() - killed_at < 30  # noticed within 0.1 s; the rest is the others' clean stop
+        os.kill(next(pid for pid, cmd in children.items() if command in cmd), sig)
+        yield launcher, children, time.monotonic()
     finally:
         if launcher.poll() is None:
             launcher.kill()
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
+    log = tmp_path / "launcher.err"
+    name = HOLDERS[layout][1]
+    with _slave_signalled(log, layout, signal.SIGKILL) as (launcher, children, killed_at):
+        launcher.wait(timeout=60)
+        assert time.monotonic() - killed_at < 30  # noticed within 0.1 s; the rest is the others' clean stop
     err = log.read_text()
     assert launcher.returncode == 1
     assert f"{name}" in err and "died: killed by SIGKILL" in err
@@ -197,21 +204,14 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
     log = tmp_path / "launcher.err"
-    launcher, children = _start_long_run(log, layout)
-    command, name = HOLDERS[layout]
-    try:
-        slave = next(pid for pid, cmd in children.items() if command in cmd)
-        os.kill(slave, signal.SIGSTOP)
-        stopped_at = time.monotonic()
+    name = HOLDERS[layout][1]
+    with _slave_signalled(log, layout, signal.SIGSTOP) as (launcher, children, stopped_at):
         while "no heartbeat from" not in log.read_text():
             assert launcher.poll() is None or "no heartbeat from" in log.read_text(), log.read_text()[-2000:]
             assert time.monotonic() - stopped_at < 10, "a frozen node was not noticed"
             time.sleep(0.02)
         noticed_after = time.monotonic() - stopped_at
         launcher.wait(timeout=60)
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
     err = log.read_text()
     assert launcher.returncode == 1
     assert noticed_after < 1.0 + 0.5  # within 1 s (+ the launcher's poll and this loop's, on a loaded CI machine)
