@@ -255,7 +255,8 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--rate", "0"], "--rate must be > 0"),
+        (["--rate", "0"], "--rate must lie in [1, 1000000]"),
+        (["--rate", "1e7"], "--rate must lie in [1, 1000000]"),  # the nodes' own range, before any starts
         (["--rtf", "-1"], "--rtf must be >= 0"),
         (["--duration", "nan"], "must be finite"),
         (["--duration", "1.0005", "--enable-at", "0"], "not a whole number of steps"),
@@ -263,6 +264,8 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
         (["--params", "/no/such/file.yaml"], "no such file"),
         (["--slave-x0", "1,2"], "three comma-separated numbers"),
         (["--save-states", "/no/such/dir/s.npz"], "no such directory"),
+        (["--save-states", "/tmp"], "--save-states: /tmp is a directory"),
+        (["--record", str(Path(__file__).parent)], "exists and is not an empty directory; not overwriting"),
         (["--priority", "10", "--rtf", "0"], "--priority needs"),
         (["--lead", "40"], "--lead < --window"),
         (["--layout", "bogus"], "invalid choice: 'bogus'"),

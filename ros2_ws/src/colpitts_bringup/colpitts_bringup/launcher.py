@@ -42,6 +42,7 @@ from colpitts_bringup.summary import format_text, save_states, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
 from colpitts_core.scenario import Scenario
+from colpitts_graph.node_support import RATE_RANGE_HZ
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
@@ -102,8 +103,9 @@ class RunConfig:
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
             raise ValueError(f"--layout must be one of {', '.join(LAYOUTS)}, got {self.layout!r}")
-        if not self.rate_hz > 0:
-            raise ValueError(f"--rate must be > 0, got {self.rate_hz!r}")
+        low, high = RATE_RANGE_HZ
+        if not low <= self.rate_hz <= high:
+            raise ValueError(f"--rate must lie in [{low:.0f}, {high:.0f}] steps per second, got {self.rate_hz!r}")
         if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
             raise ValueError(f"need 0 <= --lead < --window <= {RING_DEPTH // 2}, got {self.lead} and {self.window}")
         if self.priority and not (self.rtf > 0 and 1 <= self.priority <= 99):
@@ -441,10 +443,20 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     args = parser.parse_args(argv)
-    if args.save_states is not None and not Path(args.save_states).resolve().parent.is_dir():
-        raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
-    if args.record is not None and not recorder_available():
-        raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
+    if args.save_states is not None:
+        if not Path(args.save_states).resolve().parent.is_dir():
+            raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
+        if Path(args.save_states).is_dir():
+            raise ValueError(f"--save-states: {args.save_states} is a directory; name a file (.npz)")
+    if args.record is not None:
+        if not recorder_available():
+            raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
+        from colpitts_recorder.bag_writer import BagWriterError, check_new_bag_directory
+
+        try:  # before any process starts, not after every node was spawned
+            check_new_bag_directory(args.record)
+        except BagWriterError as error:
+            raise ValueError(f"--record: {error}") from None
     config = RunConfig(
         duration=args.duration,
         rate_hz=args.rate,

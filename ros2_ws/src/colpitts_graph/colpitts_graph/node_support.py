@@ -29,6 +29,7 @@ from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
 BAD_PARAMETER_EXIT_STATUS = 2
+RATE_RANGE_HZ = (1.0, 1e6)  # the admissible rate_hz, declared by every ring node and checked by the launcher
 
 
 def declare_step_size(node: Node) -> float:
@@ -38,7 +39,7 @@ def declare_step_size(node: Node) -> float:
         1000.0,
         ParameterDescriptor(
             description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1e6)],
+            floating_point_range=[FloatingPointRange(from_value=RATE_RANGE_HZ[0], to_value=RATE_RANGE_HZ[1])],
             read_only=True,
         ),
     )

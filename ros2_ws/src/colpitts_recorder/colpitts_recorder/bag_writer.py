@@ -43,6 +43,13 @@ class BagWriterError(RuntimeError):
     """The bag cannot be created or written (existing directory, unknown topic, closed writer)."""
 
 
+def check_new_bag_directory(bag_dir: str | Path) -> None:
+    """BagWriterError unless ``bag_dir`` can hold a new bag: it does not exist, or is an empty directory."""
+    bag_dir = Path(bag_dir)
+    if bag_dir.exists() and (not bag_dir.is_dir() or any(bag_dir.iterdir())):
+        raise BagWriterError(f"{bag_dir} exists and is not an empty directory; not overwriting")
+
+
 @dataclass(frozen=True)
 class WriterOptions:
     """Storage options of a bag: chunk compression and the chunk size in bytes (uncompressed)."""
@@ -111,8 +118,7 @@ class BagWriter:
 
     def open(self) -> None:
         """Create the directory and the ``.mcap`` file and write the header."""
-        if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
-            raise BagWriterError(f"{self.bag_dir} exists and is not an empty directory; not overwriting")
+        check_new_bag_directory(self.bag_dir)
         self.bag_dir.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "xb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(
