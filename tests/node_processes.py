@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
+import sys
+import time
+from pathlib import Path
 
 
 def start(command: list[str], *, output: int = subprocess.DEVNULL) -> subprocess.Popen:
@@ -20,3 +24,56 @@ def stop(process: subprocess.Popen) -> None:
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+def children(pid: int) -> list[int]:
+    """The pids of the direct children of ``pid``."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(p) for p in path.read_text().split()] if path.exists() else []
+
+
+def cmdline(pid: int) -> str:
+    """The command line of ``pid`` (empty once it is gone)."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except FileNotFoundError:
+        return ""
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+
+
+def start_long_run(log: Path, layout: str, *extra: str) -> tuple[subprocess.Popen, dict[int, str]]:
+    """A long real-time run; returns once the master has started, with the node processes (pid -> command)."""
+    with log.open("w") as stderr:
+        launcher = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "colpitts_bringup",
+                "--duration",
+                "600",
+                "--rtf",
+                "1",
+                "--enable-at",
+                "1",
+                "--layout",
+                layout,
+                *extra,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            text=True,
+        )
+    deadline = time.monotonic() + 120
+    while "started: h =" not in log.read_text():  # the master's log line: the run is on
+        assert launcher.poll() is None, log.read_text()[-3000:]
+        assert time.monotonic() < deadline, "the run did not start"
+        time.sleep(0.1)
+    return launcher, {pid: cmdline(pid) for pid in children(launcher.pid)}

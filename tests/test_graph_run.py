@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from node_processes import alive, start_long_run
 
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -117,55 +118,6 @@ def test_two_runs_of_each_layout_give_identical_state_sequences(tmp_path):
     assert not np.isnan(first["slave"]).any()
 
 
-def _children(pid: int) -> list[int]:
-    path = Path(f"/proc/{pid}/task/{pid}/children")
-    return [int(p) for p in path.read_text().split()] if path.exists() else []
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-    except FileNotFoundError:
-        return ""
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-
-
-def _start_long_run(log: Path, layout: str) -> tuple[subprocess.Popen, dict[int, str]]:
-    """A long real-time run; returns once the master has started, with the node processes (pid -> command)."""
-    with log.open("w") as stderr:
-        launcher = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "colpitts_bringup",
-                "--duration",
-                "600",
-                "--rtf",
-                "1",
-                "--enable-at",
-                "1",
-                "--layout",
-                layout,
-            ],
-            stdout=subprocess.PIPE,
-            stderr=stderr,
-            text=True,
-        )
-    deadline = time.monotonic() + 120
-    while "started: h =" not in log.read_text():  # the master's log line: the run is on
-        assert launcher.poll() is None, log.read_text()[-3000:]
-        assert time.monotonic() < deadline, "the run did not start"
-        time.sleep(0.1)
-    return launcher, {pid: _cmdline(pid) for pid in _children(launcher.pid)}
-
-
 # The process holding the slave, and how the launcher names it.
 HOLDERS = {
     "separate": ("-m colpitts_slave", "node colpitts_slave"),
@@ -176,7 +128,7 @@ HOLDERS = {
 @contextmanager
 def _slave_signalled(log: Path, layout: str, sig: signal.Signals):
     """A long run whose slave's process got ``sig``: (launcher, node processes, when); the launcher is gone after."""
-    launcher, children = _start_long_run(log, layout)
+    launcher, children = start_long_run(log, layout)
     command, _ = HOLDERS[layout]
     try:
         os.kill(next(pid for pid, cmd in children.items() if command in cmd), sig)
@@ -197,7 +149,7 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
     assert launcher.returncode == 1
     assert f"{name}" in err and "died: killed by SIGKILL" in err
     assert "Traceback" not in err
-    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
+    assert not any(alive(pid) for pid in children), "a node outlived the launcher"
     assert launcher.stdout.read() == ""  # no summary of a broken run
 
 
@@ -217,13 +169,13 @@ def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
     assert noticed_after < 1.0 + 0.5  # within 1 s (+ the launcher's poll and this loop's, on a loaded CI machine)
     assert "colpitts_slave" in err.split("no heartbeat from")[1].split(" for ")[0]
     assert name in err and "frozen?" in err and "Traceback" not in err
-    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
+    assert not any(alive(pid) for pid in children), "a node outlived the launcher"
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
     log = tmp_path / "launcher.err"
-    launcher, children = _start_long_run(log, layout)
+    launcher, children = start_long_run(log, layout)
     try:
         assert len(children) == {"composed": 1, "separate": 3}[layout]
         launcher.send_signal(signal.SIGINT)
@@ -234,7 +186,7 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
     err = log.read_text()
     assert launcher.returncode == 130 and "colpitts_bringup: error: interrupted" in err
     assert "Traceback" not in err
-    assert not any(_alive(pid) for pid in children), "a node outlived the launcher"
+    assert not any(alive(pid) for pid in children), "a node outlived the launcher"
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

@@ -31,9 +31,25 @@ from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.heartbeat import Heartbeat, Status
-from colpitts_graph.node_support import check_finite, connection_gap, declare_min_subscribers, declare_step_size, run
+from colpitts_graph.node_support import (
+    PublisherGuard,
+    check_finite,
+    connection_gap,
+    declare_min_subscribers,
+    declare_step_size,
+    run,
+)
 from colpitts_graph.publish_log import CONTROL_RECORD, PublishLog
-from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC
+from colpitts_graph.topics import (
+    CONTROL_TOPIC,
+    CONTROLLER_NODE,
+    MASTER_NODE,
+    MASTER_STATE_TOPIC,
+    RING_DEPTH,
+    RING_QOS,
+    SLAVE_NODE,
+    SLAVE_STATE_TOPIC,
+)
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 # The paper's best SSO gains (Table 1).
@@ -113,6 +129,7 @@ class ControllerNode(Node):
         self._msg.header.frame_id = "controller"
         self._log = PublishLog(self, CONTROL_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
+        PublisherGuard(self, {MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE})
 
     def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Accept a set of gains only if, together with the unchanged ones, they are admissible."""
@@ -168,7 +185,9 @@ class ControllerNode(Node):
         return DiagnosticStatus.OK, "running", values
 
     def on_master_state(self, msg: OscillatorState) -> None:
-        if msg.step >= self._next_step:
+        # The master runs at most a window (< RING_DEPTH) ahead: anything further is not this ring's, and is
+        # not kept, so that a flood of such steps cannot grow the buffer.
+        if self._next_step <= msg.step < self._next_step + RING_DEPTH:
             self._masters[msg.step] = (msg.x, msg.y, msg.z)
             self._compute()
 

@@ -26,6 +26,7 @@ import signal
 import sys
 import tempfile
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,7 +41,7 @@ from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_p
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import format_text, save_states, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_endpoints
-from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
+from colpitts_core.cli_support import USAGE_ERROR, ArgumentParser, finite_float, positive_int, run
 from colpitts_core.scenario import Scenario
 from colpitts_graph.node_support import RATE_RANGE_HZ
 from colpitts_graph.spinner import Spinner
@@ -55,6 +56,7 @@ from colpitts_graph.topics import (
     RING_DEPTH,
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
+    SUPERVISOR_NODE,
 )
 
 PROG = "colpitts_bringup"
@@ -64,6 +66,7 @@ SERVICE_TIMEOUT_S = 10.0
 DEATH_POLL_S = 0.1
 FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_S, so noticed within 1 s
 ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
+DISCOVERY_S = 0.5  # how long the launcher looks for another graph's nodes before starting its own
 RUN_FAILED = 1
 
 LAYOUTS = ("composed", "separate")
@@ -81,6 +84,38 @@ _signals_received: list[int] = []
 
 class RunError(Exception):
     """The run cannot go on (a node died, the graph did not connect, the ring stalled); the message says why."""
+
+
+class DomainInUseError(Exception):
+    """Another graph's nodes are on this ROS domain; the message names them and says how to avoid it."""
+
+
+def graph_already_there(counts: Counter[str], *, ours_started: bool) -> list[str]:
+    """The names of a run's nodes that ``counts`` (nodes per name on the domain) holds besides this run's own:
+    before this run's processes start, only its supervisor is there."""
+    own = {name: 1 for name in (*RING_NODES, RECORDER_NODE)} if ours_started else {}
+    own[SUPERVISOR_NODE] = 1
+    return [name for name in (*RING_NODES, RECORDER_NODE, SUPERVISOR_NODE) if counts[name] > own.get(name, 0)]
+
+
+def look_for_another_graph(node: SupervisorNode) -> None:
+    """DomainInUseError if another graph's nodes show up within ``DISCOVERY_S`` (the middleware discovers in its
+    own threads: nothing to spin)."""
+    end = time.monotonic() + DISCOVERY_S
+    while time.monotonic() < end and not _signals_received:
+        refuse_if_domain_in_use(node, ours_started=False)
+        time.sleep(0.05)
+
+
+def refuse_if_domain_in_use(node: SupervisorNode, *, ours_started: bool) -> None:
+    """DomainInUseError if another graph's nodes are on the domain."""
+    found = graph_already_there(node.node_counts(), ours_started=ours_started)
+    if found:
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        raise DomainInUseError(
+            f"another graph is running on ROS_DOMAIN_ID {domain} (found {', '.join('/' + n for n in found)}); "
+            "stop it, or run this one with another ROS_DOMAIN_ID"
+        )
 
 
 @dataclass(frozen=True)
@@ -255,6 +290,9 @@ class Run:
             timeout_s=CONNECT_TIMEOUT_S,
             what=lambda: f"graph not connected: {node.connection_gap()}",
         )
+        # Once this graph is discovered, another one started meanwhile would be too: its services would answer
+        # this run's calls.
+        refuse_if_domain_in_use(node, ours_started=True)
         n, enable_step = scenario.n_steps, scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
@@ -358,6 +396,12 @@ def launch(
         params_file.write_text(yaml.safe_dump(node_parameters(config, log_dir=log_dir)))
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(recording=config.record_dir is not None)
+        try:
+            look_for_another_graph(node)
+        except DomainInUseError as error:
+            node.destroy_node()
+            rclpy.try_shutdown()
+            return USAGE_ERROR, None, str(error)
         processes = [NodeProcess(spec) for spec in node_specs(config, params_file=params_file)]
         ring = [p for p in processes if p.name != RECORDER_NODE]
         recorder = [p for p in processes if p.name == RECORDER_NODE]
@@ -367,6 +411,8 @@ def launch(
             run.execute()
         except RunError as failure:
             status, error = RUN_FAILED, str(failure)
+        except DomainInUseError as refusal:
+            status, error = USAGE_ERROR, str(refusal)
         except KeyboardInterrupt:
             status, error = 130, "interrupted"
         finally:

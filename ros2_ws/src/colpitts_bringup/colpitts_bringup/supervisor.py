@@ -9,6 +9,7 @@ services. The run's figures come from the nodes' publish logs afterwards.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -119,6 +120,10 @@ class SupervisorNode(Node):
         if silent := self.silent(longer_than_s=float("inf")):
             return f"no heartbeat from {', '.join(silent)} yet"
         return None
+
+    def node_counts(self) -> Counter[str]:
+        """How many nodes of each name the domain holds, in the root namespace (this one included)."""
+        return Counter(name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/")
 
     def recorder_expected(self, n_steps: int) -> dict[str, int]:
         """Messages the recorder must have written before the ring may stop: all steps 0..N."""

@@ -2,9 +2,10 @@
 state messages, and ``run``, the main of a node process or a node container.
 
 A node that would publish a non-finite value raises ``NonFiniteError`` from
-its callback instead; ``run`` logs it under that node's name and returns exit
-status 1, so the launcher sees the process end and ends the run with a
-non-zero exit.
+its callback instead, and one whose ring topic gets a second publisher raises
+``ForeignPublisherError`` (``PublisherGuard``); ``run`` logs either under that
+node's name and returns exit status 1, so the launcher sees the process end
+and ends the run with a non-zero exit.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.logging import get_logger
 from rclpy.node import Node
@@ -59,18 +61,56 @@ def declare_initial_state(node: Node, default: tuple[float, float, float], *, wh
     return state  # type: ignore[return-value]
 
 
-class NonFiniteError(RuntimeError):
-    """A state or control value is NaN or infinite; the message says which and at which step."""
+class RingFaultError(RuntimeError):
+    """The run cannot go on correctly (``run`` logs it under ``node_name`` and exits 1); the message says why."""
 
     def __init__(self, node_name: str, message: str) -> None:
         super().__init__(message)
         self.node_name = node_name
 
 
+class NonFiniteError(RingFaultError):
+    """A state or control value is NaN or infinite; the message says which and at which step."""
+
+
+class ForeignPublisherError(RingFaultError):
+    """A node other than the graph's own publishes on a ring topic; the message names it and the topic."""
+
+
 def check_finite(node: Node, what: str, step: int, values: tuple[float, ...]) -> None:
     """Raise ``NonFiniteError`` from ``node`` naming ``what`` and ``step`` if any of ``values`` is not finite."""
     if not all(math.isfinite(v) for v in values):
         raise NonFiniteError(node.get_name(), f"non-finite {what} at step {step}: {values!r}; not published, stopping")
+
+
+PUBLISHER_CHECK_PERIOD_S = 0.1
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # what the graph API names an endpoint whose node is not discovered yet
+
+
+class PublisherGuard:
+    """Ends the node's run (``ForeignPublisherError``) once any node but the expected one publishes on a topic
+    it subscribes to: a second publisher's messages would be integrated as if they were the ring's.
+
+    Checked from the ROS graph every ``PUBLISHER_CHECK_PERIOD_S`` of steady time, so no per-message cost; a
+    publisher that appears is noticed within that period.
+    """
+
+    def __init__(self, node: Node, expected: dict[str, str]) -> None:
+        self._node, self._expected = node, expected  # topic -> the name of the node that must be its publisher
+        node.create_timer(PUBLISHER_CHECK_PERIOD_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def check(self) -> None:
+        namespace = self._node.get_namespace()
+        for topic, name in self._expected.items():
+            for info in self._node.get_publishers_info_by_topic(topic):
+                if info.node_name == UNKNOWN_NODE_NAME:
+                    continue  # discovered before its node's name: known, and checked, at a later look
+                if (info.node_name, info.node_namespace) != (name, namespace):
+                    who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                    raise ForeignPublisherError(
+                        self._node.get_name(),
+                        f"a foreign publisher on {topic}: node {who} (only {name} may publish there); stopping",
+                    )
 
 
 def declare_min_subscribers(node: Node, topic: str) -> int:
@@ -120,8 +160,9 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
     """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
-    not know whether they share it. Returns the exit status: 0, or 1 after a fault (``NonFiniteError``
-    from a callback), or 2 for a bad parameter (range, type, an inadmissible value: one line on stderr).
+    not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
+    callback: a non-finite value, a foreign publisher), or 2 for a bad parameter (range, type, an
+    inadmissible value: one line on stderr).
     """
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
     # spin loop polls ends the nodes between two messages instead.
@@ -152,7 +193,7 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
     status = 0
     try:
         spinner.spin(stop=lambda: bool(stop_requested))
-    except NonFiniteError as error:
+    except RingFaultError as error:
         get_logger(error.node_name).error(str(error))
         status = FAULT_EXIT_STATUS
     finally:

@@ -26,6 +26,7 @@ from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
+    PublisherGuard,
     check_finite,
     connection_gap,
     declare_initial_state,
@@ -44,6 +45,7 @@ from colpitts_graph.topics import (
     MASTER_STATE_TOPIC,
     RING_DEPTH,
     RING_QOS,
+    SLAVE_NODE,
     SLAVE_STATE_TOPIC,
 )
 from colpitts_msgs.msg import OscillatorState
@@ -117,6 +119,7 @@ class MasterNode(Node):
         self._t0: float | None = None
         self._log = PublishLog(self, STATE_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
+        PublisherGuard(self, {SLAVE_STATE_TOPIC: SLAVE_NODE})
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""

@@ -20,6 +20,7 @@ from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
 from colpitts_core.stepper import rk4_step
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
+    PublisherGuard,
     check_finite,
     connection_gap,
     declare_initial_state,
@@ -29,7 +30,7 @@ from colpitts_graph.node_support import (
     state_message,
 )
 from colpitts_graph.publish_log import STATE_RECORD, PublishLog
-from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
+from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 
@@ -43,6 +44,7 @@ class SlaveNode(Node):
         self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)
         self._step = 0
         self._started = False
+        self._ignored = 0  # control inputs not for the current step (logged at most once a second)
         self._params = PAPER_PARAMS.as_tuple()
         self._pub = self.create_publisher(OscillatorState, SLAVE_STATE_TOPIC, RING_QOS)
         self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS)
@@ -51,6 +53,7 @@ class SlaveNode(Node):
         self._msg.header.frame_id = "slave"
         self._log = PublishLog(self, STATE_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
+        PublisherGuard(self, {CONTROL_TOPIC: CONTROLLER_NODE})
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
@@ -76,7 +79,12 @@ class SlaveNode(Node):
     def on_control(self, msg: ControlInput) -> None:
         """U_k for the current step k: advance to S_{k+1} and publish it; others are not ours."""
         if not self._started or msg.step != self._step:
-            self.get_logger().warning(f"ignored control input for step {msg.step}, slave is at step {self._step}")
+            self._ignored += 1
+            self.get_logger().warning(
+                f"ignored control input for step {msg.step}, slave is at step {self._step} "
+                f"({self._ignored} ignored so far)",
+                throttle_duration_sec=1.0,
+            )
             return
         self._state = rk4_step(*self._state, msg.u, self._h, *self._params)
         self._step += 1

@@ -1,0 +1,84 @@
+"""Nothing foreign gets into a run: a second publisher on a ring topic ends it naming the intruder; a second graph
+on the same domain is refused before it starts, and the first runs on undisturbed."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from node_processes import alive, start_long_run
+from rclpy.node import Node
+
+from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS
+from colpitts_msgs.msg import ControlInput, OscillatorState
+
+pytestmark = pytest.mark.ros
+
+LAYOUTS = ("composed", "separate")
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize(
+    ("topic", "msg_type", "victim"),
+    [
+        (CONTROL_TOPIC, ControlInput, "colpitts_slave"),
+        (MASTER_STATE_TOPIC, OscillatorState, "backstepping_controller"),
+    ],
+)
+def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, layout, topic, msg_type, victim):
+    log = tmp_path / "launcher.err"
+    launcher, children = start_long_run(log, layout)
+    rclpy.init()
+    intruder = Node("intruder")
+    try:
+        publisher = intruder.create_publisher(msg_type, topic, RING_QOS)
+        spoofed_at = time.monotonic()
+        while launcher.poll() is None and time.monotonic() - spoofed_at < 30:
+            message = msg_type()
+            message.step = 0
+            publisher.publish(message)  # e.g. u = 0 for step 0: wrong or not, it is not the ring's
+            time.sleep(0.01)
+        launcher.wait(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+        intruder.destroy_node()
+        rclpy.shutdown()
+    err = log.read_text()
+    assert launcher.returncode == 1, err[-2000:]
+    assert f"[{victim}]: a foreign publisher on {topic}: node /intruder" in err
+    assert "Traceback" not in err
+    assert launcher.stdout.read() == ""  # no summary of a run that is not the ring's
+    assert not any(alive(pid) for pid in children)
+
+
+def test_a_second_graph_on_the_domain_is_refused_and_the_first_runs_on(tmp_path):
+    first_log = tmp_path / "first.err"
+    first, _ = start_long_run(first_log, "composed")
+    try:
+        second = subprocess.run(
+            [sys.executable, "-m", "colpitts_bringup", "--duration", "1", "--enable-at", "0", "--rtf", "0", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert second.returncode == 2
+        lines = second.stderr.strip().splitlines()
+        refusal = f"colpitts_bringup: error: another graph is running on ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}"
+        assert lines[-1].startswith(refusal) and "stop it, or run this one with another ROS_DOMAIN_ID" in lines[-1]
+        assert "Traceback" not in second.stderr
+        # Its nodes, if they came up before the other graph was discovered, said so at most once a second.
+        assert sum("ignored control input" in line for line in lines) <= 5
+        assert second.stdout == ""
+        time.sleep(1.0)
+        assert first.poll() is None, first_log.read_text()[-2000:]  # undisturbed: still running
+        assert "no heartbeat" not in first_log.read_text() and "ignored control input" not in first_log.read_text()
+    finally:
+        first.send_signal(subprocess.signal.SIGINT)
+        first.wait(timeout=60)
+    assert first.returncode == 130
