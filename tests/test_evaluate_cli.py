@@ -64,3 +64,24 @@ def test_bad_input_is_one_line_and_exit_2(args, word):
     assert done.stdout == ""
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and word in lines[0] and "Traceback" not in done.stderr
+
+
+def _strict_json(text: str) -> dict:
+    """JSON as the standard reads it: NaN and Infinity are not JSON."""
+
+    def refuse(token: str) -> None:
+        raise ValueError(f"not JSON: {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_a_diverging_loop_is_reported_with_its_step_and_valid_json():
+    done = evaluate("--k1", "0", "--k3", "1e6", "--json")  # the sampled loop blows up; the closed form does not
+    assert done.returncode == 1
+    result = _strict_json(done.stdout)
+    assert result["tss"] is None and result["diverged_at_step"] == 52
+    assert result["tss_closed_form"] > 0
+    assert done.stderr.strip() == "sso_tuner: error: diverged at step 52 (t = 0.052000 s)"
+    assert "Warning" not in done.stderr
+    plain = evaluate("--k1", "0", "--k3", "1e6")
+    assert plain.returncode == 1 and plain.stdout == "" and "diverged at step 52" in plain.stderr

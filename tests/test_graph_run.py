@@ -204,6 +204,18 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
     assert result.stdout == ""
 
 
+def test_a_diverging_run_exits_1_saying_where_with_valid_json():
+    # |e_0|^2 = (1e300 - 10.45)^2 overflows: the error figures are null, not Infinity.
+    result = launch(
+        "--rate", "100", "--duration", "1", "--enable-at", "0", "--rtf", "0", "--slave-x0", "1e300,0,0", "--json"
+    )
+    assert result.returncode == 1
+    assert result.stderr.strip().splitlines()[-1] == "colpitts_bringup: error: diverged at step 0 (t = 0.000000 s)"
+    summary = json.loads(result.stdout, parse_constant=lambda token: pytest.fail(f"not JSON: {token}"))
+    assert summary["diverged_at_step"] == 0
+    assert summary["tss_after_enable"] is None and summary["final_error_norm"] is None
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

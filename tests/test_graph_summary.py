@@ -100,3 +100,13 @@ def test_timing_counts_late_episodes_and_whether_the_run_caught_up():
     assert stats["caught_up"] is False  # the last step was late
     stats = timing_stats(released=deadline - h, deadline=deadline, finished=finished - late * 4e-4, rtf=1.0)
     assert stats["overruns"] == 0 and stats["caught_up"] is True
+
+
+def test_a_diverged_run_has_null_error_figures_and_the_step():
+    record = _record()
+    record.slave[3, 0] = np.inf
+    summary = summarize(record, stats={}, layout="composed", bag=None)
+    assert summary["diverged_at_step"] == 3
+    assert summary["tss_after_enable"] is None and summary["final_error_norm"] is None
+    assert "diverged_at_step   3" in format_text(summary)
+    assert summarize(_record(), stats={}, layout="composed", bag=None)["diverged_at_step"] is None

@@ -115,5 +115,10 @@ def test_nan_costs_are_never_selected(name):
         values = boundary_bowl(p)
         return np.where(p[:, 1] > 3.0, np.nan, values)
 
-    result = solve(holes, BOX, config=config_class(population=10, iterations=10), rng=0)
+    recorder = Recorder(holes)
+    result = solve(recorder, BOX, config=config_class(population=10, iterations=10), rng=0)
     assert np.isfinite(result.fun) and result.x[1] <= 3.0
+    # Every diverged candidate (NaN here, +inf as well) is counted, and only those.
+    points = np.concatenate(recorder.calls)
+    assert result.ndiverged == np.count_nonzero(points[:, 1] > 3.0) > 0
+    assert solve(boundary_bowl, BOX, config=config_class(population=10, iterations=3), rng=0).ndiverged == 0

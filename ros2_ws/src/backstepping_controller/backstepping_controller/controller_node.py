@@ -227,7 +227,7 @@ class ControllerNode(Node):
         enabled = self._enabled_at(k)
         u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if enabled else 0.0
         check_finite(self, "control input", k, (u,))
-        self._error_norm = math.sqrt((xm - xs) ** 2 + (ym - ys) ** 2 + (zm - zs) ** 2)
+        self._error_norm = math.hypot(xm - xs, ym - ys, zm - zs)
         msg = self._msg
         msg.header.stamp = slave.header.stamp
         msg.step, msg.t, msg.u, msg.enabled = k, slave.t, u, enabled

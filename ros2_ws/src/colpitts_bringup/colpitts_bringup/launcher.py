@@ -42,6 +42,7 @@ from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import format_text, save_states, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import USAGE_ERROR, ArgumentParser, finite_float, positive_int, run
+from colpitts_core.cost import divergence_message
 from colpitts_core.scenario import Scenario
 from colpitts_graph.node_support import RATE_RANGE_HZ
 from colpitts_graph.spinner import Spinner
@@ -524,10 +525,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     config, as_json, save_path = parse_args(argv)
     status_line = StatusLine(sys.stdout, active=sys.stdout.isatty() and not as_json)
     status, summary, error = launch(config, save_path=save_path, status_line=status_line)
+    if summary is not None and summary["diverged_at_step"] is not None:
+        status, error = RUN_FAILED, divergence_message(summary["diverged_at_step"], summary["dt"])
     if error is not None:
         print(f"{PROG}: error: {error}", file=sys.stderr)
     if summary is not None:
-        print(json.dumps(summary) if as_json else format_text(summary), flush=True)
+        print(json.dumps(summary, allow_nan=False) if as_json else format_text(summary), flush=True)
     return status
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.cost import tss
+from colpitts_core.cost import divergence_step, tss
 
 
 @dataclass(frozen=True)
@@ -129,14 +129,18 @@ TIMING_KEYS = (
 def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -> dict:
     """The run summary: the scheme's figures from ``record``, the timing ones from ``timing_stats``."""
     k_on = enable_step(record)
+    diverged = divergence_step(record.master, record.slave)
     error = record.master[-1] - record.slave[-1]
     return {
         "layout": layout,
         "steps": record.n_steps,
         "dt": record.dt,
         "enable_step": k_on,
-        "tss_after_enable": None if k_on is None else tss(record.master, record.slave, dt=record.dt, start_step=k_on),
-        "final_error_norm": float(np.linalg.norm(error)),
+        "diverged_at_step": diverged,  # then the figures of the error are null: JSON has no inf or NaN
+        "tss_after_enable": None
+        if k_on is None or diverged is not None
+        else tss(record.master, record.slave, dt=record.dt, start_step=k_on),
+        "final_error_norm": None if diverged is not None else float(np.linalg.norm(error)),
         **{key: stats.get(key) for key in TIMING_KEYS},
         "bag": bag,
         "gains": gains_timeline(record),
@@ -154,6 +158,7 @@ def format_text(summary: dict) -> str:
         f"layout             {summary['layout']}",
         f"steps              {summary['steps']} (h = {summary['dt']} s)",
         f"enable_step        {_number(summary['enable_step'], 'd')}",
+        f"diverged_at_step   {_number(summary['diverged_at_step'], 'd')}",
         f"tss_after_enable   {_number(summary['tss_after_enable'], '.6g')}",
         f"final_error_norm   {_number(summary['final_error_norm'], '.3e')}",
         f"achieved_rate_hz   {_number(summary['achieved_rate_hz'], '.1f')} (rtf {summary['rtf']})",

@@ -31,3 +31,15 @@ def tss(master: np.ndarray, slave: np.ndarray, *, dt: float, start_step: int = 0
     """
     q = squared_error_norms(master, slave)[start_step:]
     return float(0.5 * dt * np.sum(q[:-1] + q[1:]))
+
+
+def divergence_step(master: np.ndarray, slave: np.ndarray) -> int | None:
+    """The first step k whose |e_k|^2 is not finite (the run diverged there), or None; shapes (N+1, 3)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        bad = np.flatnonzero(~np.isfinite(squared_error_norms(master, slave)))
+    return int(bad[0]) if bad.size else None
+
+
+def divergence_message(step: int, dt: float) -> str:
+    """How a diverged run is reported, everywhere: ``diverged at step N (t = ... s)``."""
+    return f"diverged at step {step} (t = {step * dt:.6f} s)"

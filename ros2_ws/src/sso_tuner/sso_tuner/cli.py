@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,10 +20,12 @@ from tqdm import tqdm
 from colpitts_core.batch import BatchEvaluator, evaluate_tss
 from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, positive_int, run
 from colpitts_core.closed_form import tss_closed_form
+from colpitts_core.cost import divergence_message, divergence_step
 from colpitts_core.gains import Gains
 from colpitts_core.optimize import InvalidBoundsError, gain_bounds
 from colpitts_core.optimize.bounds import DEFAULT_K1_BOUNDS, DEFAULT_K3_BOUNDS
 from colpitts_core.scenario import InvalidScenarioError, Scenario
+from colpitts_core.simulate import simulate
 from colpitts_graph.params import ParameterServiceError, absolute_node_name, parameter_client_node
 from sso_tuner.experiments import format_table, run_experiments, summarise, write_outputs
 from sso_tuner.push import DEFAULT_TARGET, push_gains
@@ -108,8 +111,14 @@ def evaluate(args) -> int:
     scenario = scenario_from(args)
     gains = Gains(k1=args.k1, k3=args.k3, b=scenario.params.b)
     value = float(evaluate_tss(np.array([[gains.k1, gains.k3]]), scenario)[0])
+    diverged = None
+    if not math.isfinite(value):  # where: from the reference path, which the batch path equals
+        with np.errstate(all="ignore"):  # overflow is the finding here, not a warning
+            trajectory = simulate(scenario, gains)
+        diverged = divergence_step(trajectory.master, trajectory.slave)
     result = {
-        "tss": value,
+        "tss": value if diverged is None else None,
+        "diverged_at_step": diverged,
         "k1": gains.k1,
         "k2": gains.k2,
         "k3": gains.k3,
@@ -122,8 +131,11 @@ def evaluate(args) -> int:
         e0 = np.subtract(scenario.master_x0, scenario.slave_x0)
         result["tss_closed_form"] = tss_closed_form(e0, gains, scenario.params, scenario.t_final)
     if args.json:
-        print(json.dumps(result))
-    else:
+        print(json.dumps(result, allow_nan=False))
+    if diverged is not None:
+        print(f"{PROG}: error: {divergence_message(diverged, scenario.dt)}", file=sys.stderr)
+        return 1
+    if not args.json:
         print(
             f"TSS = {value:.10g}  (k1 = {gains.k1:g}, k3 = {gains.k3:g}, dt = {scenario.dt:g} s, "
             f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)"
@@ -151,7 +163,8 @@ def tune_command(args) -> int:
         print(
             f"{setup.algorithm.upper()} (seed {setup.seed}, population {setup.population}, "
             f"{setup.iterations} iterations): k1 = {record['k1']:.6e}, k3 = {record['k3']:.6f}, "
-            f"TSS = {record['tss']:.10g}  ({record['nfev']} evaluations, {record['wall_s']:.2f} s)"
+            f"TSS = {record['tss']:.10g}  ({record['nfev']} evaluations, {record['ndiverged']} of them diverged, "
+            f"{record['wall_s']:.2f} s)"
         )
         if target is not None and failure is None:
             print(f"pushed k1, k3 to {target}")

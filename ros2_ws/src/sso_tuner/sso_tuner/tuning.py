@@ -99,6 +99,7 @@ def result_record(setup: TuningSetup, result: OptimizeResult) -> dict[str, objec
         "k3": float(result.x[1]),
         "tss": float(result.fun),
         "nfev": int(result.nfev),
+        "ndiverged": int(result.ndiverged),
         "nit": int(result.nit),
         "wall_s": float(result.wall_s),
         "history": [float(v) for v in result.history],

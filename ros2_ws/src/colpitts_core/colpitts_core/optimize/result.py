@@ -19,6 +19,8 @@ class OptimizeResult:
         Objective value at ``x``.
     nfev : int
         Number of candidates evaluated, every gradient probe included.
+    ndiverged : int
+        How many of them diverged (a non-finite cost: treated as infeasible, never selected).
     nit : int
         Number of iterations (SSO stages) completed.
     history : ndarray, shape (nit + 1,)
@@ -34,6 +36,7 @@ class OptimizeResult:
     x: np.ndarray
     fun: float
     nfev: int
+    ndiverged: int
     nit: int
     history: np.ndarray
     history_nfev: np.ndarray

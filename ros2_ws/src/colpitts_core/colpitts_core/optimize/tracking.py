@@ -19,8 +19,9 @@ class Tracker:
 
     Every candidate passed to the objective is counted in ``nfev``; the best
     candidate ever evaluated is the best-so-far (ties keep the earlier one, so
-    the result is deterministic). A NaN cost counts as +inf, so that it is never
-    selected.
+    the result is deterministic). A non-finite cost (a candidate whose loop
+    diverged) counts as +inf, so that it is never selected, and is counted in
+    ``ndiverged``.
 
     Parameters
     ----------
@@ -35,6 +36,7 @@ class Tracker:
         self._bounds = bounds
         self._start = time.perf_counter()
         self.nfev = 0
+        self.ndiverged = 0
         self.best_x = np.full(bounds.dim, np.nan)
         self.best_fun = np.inf
         self._history: list[float] = []
@@ -47,8 +49,10 @@ class Tracker:
         values = np.asarray(self._objective(points), dtype=float)
         if values.shape != (points.shape[0],):
             raise ValueError(f"the objective must return shape ({points.shape[0]},), got {values.shape}")
-        values = np.where(np.isnan(values), np.inf, values)
+        diverged = ~np.isfinite(values)
+        values = np.where(diverged, np.inf, values)
         self.nfev += points.shape[0]
+        self.ndiverged += int(np.count_nonzero(diverged))
         i = int(np.argmin(values))
         if values[i] < self.best_fun:
             self.best_fun = float(values[i])
@@ -70,6 +74,7 @@ class Tracker:
             x=self.best_x.copy(),
             fun=self.best_fun,
             nfev=self.nfev,
+            ndiverged=self.ndiverged,
             nit=len(self._history) - 1,
             history=np.array(self._history),
             history_nfev=np.array(self._history_nfev),
