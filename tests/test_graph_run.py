@@ -190,6 +190,24 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize("after_s", [0.2, 1.2])  # while the launcher imports; while the nodes start and import
+def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s):
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", "--layout", layout],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(after_s)
+    launcher.send_signal(signal.SIGINT)
+    out, err = launcher.communicate(timeout=60)
+    assert launcher.returncode == 130
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert err.strip().splitlines()[-1] in ("colpitts_bringup: interrupted", "colpitts_bringup: error: interrupted")
+    assert out == ""
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
 def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
     # k3 (x_m - x_s) overflows for x_s = -1e308: U_0 = inf.
     result = launch(

@@ -16,6 +16,11 @@ from __future__ import annotations
 import importlib
 import sys
 
+from colpitts_graph.interrupt import exit_on_interrupt
+
+if __name__ == "__main__":
+    exit_on_interrupt("colpitts_graph.container")  # until run() handles signals: no import traceback
+
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
