@@ -222,7 +222,8 @@ class ControllerNode(Node):
             self._connected = True
         xm, ym, zm = self._masters.pop(k)
         xs, ys, zs = slave.x, slave.y, slave.z
-        check_finite(self, "master/slave state", k, (xm, ym, zm, xs, ys, zs))
+        check_finite(self, "master state", k, (xm, ym, zm), received=(MASTER_STATE_TOPIC, MASTER_NODE))
+        check_finite(self, "slave state", k, (xs, ys, zs), received=(SLAVE_STATE_TOPIC, SLAVE_NODE))
         k1, k2, k3 = self._gains
         enabled = self._enabled_at(k)
         u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if enabled else 0.0

@@ -77,10 +77,22 @@ class ForeignPublisherError(RingFaultError):
     """A node other than the graph's own publishes on a ring topic; the message names it and the topic."""
 
 
-def check_finite(node: Node, what: str, step: int, values: tuple[float, ...]) -> None:
-    """Raise ``NonFiniteError`` from ``node`` naming ``what`` and ``step`` if any of ``values`` is not finite."""
-    if not all(math.isfinite(v) for v in values):
-        raise NonFiniteError(node.get_name(), f"non-finite {what} at step {step}: {values!r}; not published, stopping")
+def check_finite(
+    node: Node, what: str, step: int, values: tuple[float, ...], *, received: tuple[str, str] | None = None
+) -> None:
+    """Raise ``NonFiniteError`` from ``node`` naming ``what`` and ``step`` if any of ``values`` is not finite.
+
+    ``received = (topic, publisher)`` for a value the node was sent rather than one it computed: the message
+    then blames the source, not the node that would have integrated it.
+    """
+    if all(math.isfinite(v) for v in values):
+        return
+    if received is None:
+        message = f"non-finite {what} at step {step}: {values!r}; not published, stopping"
+    else:
+        topic, publisher = received
+        message = f"non-finite {what} received on {topic} from {publisher} at step {step}: {values!r}; stopping"
+    raise NonFiniteError(node.get_name(), message)
 
 
 PUBLISHER_CHECK_PERIOD_S = 0.1

@@ -86,6 +86,7 @@ class SlaveNode(Node):
                 throttle_duration_sec=1.0,
             )
             return
+        check_finite(self, "control input", msg.step, (msg.u,), received=(CONTROL_TOPIC, CONTROLLER_NODE))
         self._state = rk4_step(*self._state, msg.u, self._h, *self._params)
         self._step += 1
         check_finite(self, "slave state", self._step, self._state)

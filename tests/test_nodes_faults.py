@@ -1,0 +1,70 @@
+"""The ring nodes' faults, in this process: a non-finite value they are sent is blamed on its source."""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+
+import pytest
+import rclpy
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from backstepping_controller.controller_node import ControllerNode
+from colpitts_graph.node_support import NonFiniteError
+from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS
+from colpitts_msgs.msg import ControlInput, OscillatorState
+from colpitts_slave.slave_node import SlaveNode
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def context():
+    rclpy.init(args=["--ros-args", "-p", "min_subscribers:=0"])
+    yield
+    rclpy.shutdown()
+
+
+def _state(step: int, x: float) -> OscillatorState:
+    msg = OscillatorState()
+    msg.step, msg.x, msg.y, msg.z = step, x, 0.0, 0.0
+    return msg
+
+
+def test_a_non_finite_input_to_the_slave_names_the_topic_and_its_publisher(context):
+    slave = SlaveNode()
+    feeder = Node("u_feeder")
+    feeder.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
+    try:
+        deadline = time.monotonic() + 30
+        while not slave.on_start(Trigger.Request(), Trigger.Response()).success:  # once /controller/u matched
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        with pytest.raises(NonFiniteError) as raised:
+            slave.on_control(ControlInput(step=0, u=math.nan))
+    finally:
+        feeder.destroy_node()
+        slave.destroy_node()
+    assert str(raised.value).startswith(
+        "non-finite control input received on /controller/u from backstepping_controller at step 0"
+    )
+    assert raised.value.node_name == "colpitts_slave"
+
+
+@pytest.mark.parametrize(
+    ("master_x", "slave_x", "blamed"),
+    [
+        (math.nan, 1.0, "non-finite master state received on /master/state from colpitts_master at step 0"),
+        (1.0, math.inf, "non-finite slave state received on /slave/state from colpitts_slave at step 0"),
+    ],
+)
+def test_a_non_finite_state_to_the_controller_names_its_source(context, master_x, slave_x, blamed):
+    controller = ControllerNode()
+    try:
+        controller.on_master_state(_state(0, master_x))
+        with pytest.raises(NonFiniteError, match=re.escape(blamed)):
+            controller.on_slave_state(_state(0, slave_x))
+    finally:
+        controller.destroy_node()
