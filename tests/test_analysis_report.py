@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from colpitts_analysis.bag import open_bag
+from colpitts_analysis.bag import BagError, open_bag
 from colpitts_analysis.cli import main
 from colpitts_analysis.commands import export, info, report
 from colpitts_analysis.run import extract_run
@@ -102,6 +103,18 @@ def test_export_writes_one_csv_per_topic(bag_dir, tmp_path, trajectory):
     assert float(rows[1234]["x"]) == trajectory.slave[1234, 0]
     assert rows[10]["header.frame_id"] == "slave"
     assert int(rows[10]["log_time_ns"]) == 10 * 10**6
+
+
+def test_export_does_not_overwrite_unless_forced(bag_dir, tmp_path):
+    out = tmp_path / "csv"
+    first = export(open_bag(bag_dir), out)
+    slave_csv = Path(first["files"]["/slave/state"]["path"])
+    slave_csv.write_text("edited by hand")
+    with pytest.raises(BagError, match="exists; not overwriting"):
+        export(open_bag(bag_dir), out)
+    assert slave_csv.read_text() == "edited by hand"  # checked before anything was written
+    export(open_bag(bag_dir), out, overwrite=True)
+    assert slave_csv.read_text().startswith("log_time_ns,")
 
 
 def test_cli_report_json_and_text(bag_dir, tmp_path, capsys, trajectory):

@@ -58,6 +58,7 @@ def test_tune_same_seed_same_result_and_text_output():
         (["--algorithm", "de"], "--algorithm"),
         (["--push", "--target", "9lives"], "--target"),
         (["--timeout", "0"], "--timeout"),
+        (["--out", "/tmp"], "--out: invalid output_file value: '/tmp'"),  # refused before tuning, not after
     ],
 )
 def test_tune_bad_input_is_one_line_naming_the_option_and_exit_2(args, word):
@@ -105,3 +106,12 @@ def test_experiments_writes_table_csv_json_and_figure_that_agree(tmp_path):
 def test_experiments_bad_input_exit_2():
     done = sso_tuner("experiments", "--runs", "0")
     assert done.returncode == 2 and "--runs" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_experiments_out_onto_a_file_is_refused_before_any_run(tmp_path):
+    existing = tmp_path / "taken"
+    existing.write_text("not a directory")
+    done = sso_tuner("experiments", "--runs", "1", "--out", str(existing))
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "--out" in done.stderr and "exists and is not a directory" in done.stderr
+    assert existing.read_text() == "not a directory"

@@ -50,6 +50,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--wait-timeout", type=finite_float, default=30.0, help="for --wait-for, s (default 30)")
     p = verbs.add_parser("export", parents=[common], help="one CSV per topic")
     p.add_argument("--out", metavar="DIR", help="directory for the CSV files (default BAG_csv beside the bag)")
+    p.add_argument("--force", action="store_true", help="overwrite CSV files that are there already")
     p = verbs.add_parser("recover", parents=[common], help="salvage the complete chunks of a killed recording")
     p.add_argument("--out", metavar="DIR", help="the new bag (default BAG-recovered beside it)")
     return parser
@@ -82,7 +83,7 @@ def _execute(options: Any) -> tuple[dict[str, Any], str]:
         data = report(bag, threshold=options.threshold, out_dir=out)
         return data, format_report(data)
     if options.verb == "export":
-        data = export(bag, Path(options.out) if options.out else _beside(options.bag, "_csv"))
+        data = export(bag, Path(options.out) if options.out else _beside(options.bag, "_csv"), overwrite=options.force)
         return data, format_export(data)
     from colpitts_analysis.play import play  # rclpy only for this verb
 

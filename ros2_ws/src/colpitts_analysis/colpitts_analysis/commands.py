@@ -124,12 +124,19 @@ def csv_name(topic: str) -> str:
     return topic.strip("/").replace("/", "_") + ".csv"
 
 
-def export(bag: Bag, out_dir: Path) -> dict[str, Any]:
-    """One CSV per topic with messages: log_time_ns, publish_time_ns, then the fields (nested as a.b)."""
+def export(bag: Bag, out_dir: Path, *, overwrite: bool = False) -> dict[str, Any]:
+    """One CSV per topic with messages: log_time_ns, publish_time_ns, then the fields (nested as a.b).
+
+    An existing CSV of the same name is an error unless ``overwrite``, checked before anything is written.
+    """
+    topics = sorted(t for t, s in bag.topics.items() if s.count)
+    paths = {topic: out_dir / csv_name(topic) for topic in topics}
+    existing = [path for path in paths.values() if path.exists()]
+    if existing and not overwrite:
+        raise BagError(f"{existing[0]} exists; not overwriting (--force overwrites)")
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {}
-    for topic in sorted(t for t, s in bag.topics.items() if s.count):
-        path = out_dir / csv_name(topic)
+    for topic, path in paths.items():
         with open(path, "w", newline="", encoding="utf-8") as stream:
             writer = None
             count = 0

@@ -18,7 +18,15 @@ import numpy as np
 from tqdm import tqdm
 
 from colpitts_core.batch import BatchEvaluator, evaluate_tss
-from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, positive_int, run
+from colpitts_core.cli_support import (
+    ArgumentParser,
+    UsageError,
+    finite_float,
+    output_directory,
+    output_file,
+    positive_int,
+    run,
+)
 from colpitts_core.closed_form import tss_closed_form
 from colpitts_core.cost import divergence_message, divergence_step
 from colpitts_core.gains import Gains
@@ -218,7 +226,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="sso", help="optimiser (default sso)")
     add_tuning_options(p, seed_help="seed of the run's random generator, >= 0 (default 0)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--out", type=Path, help="also save the JSON object to this file")
+    p.add_argument("--out", type=output_file, help="also save the JSON object to this file")
     p.add_argument(
         "--push",
         action="store_true",
@@ -237,7 +245,10 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--runs", type=positive_int, default=10, help="runs per algorithm (default 10)")
     add_tuning_options(p, seed_help="seed of run 1; run r uses seed + r - 1 (default 0)")
     p.add_argument(
-        "--out", type=Path, default=Path("experiments_out"), help="output directory (default ./experiments_out)"
+        "--out",
+        type=output_directory,
+        default=Path("experiments_out"),
+        help="output directory (default ./experiments_out)",
     )
     p.set_defaults(handler=experiments_command)
     return parser
