@@ -58,7 +58,7 @@ def test_tune_same_seed_same_result_and_text_output():
         (["--algorithm", "de"], "--algorithm"),
         (["--push", "--target", "9lives"], "--target"),
         (["--timeout", "0"], "--timeout"),
-        (["--out", "/tmp"], "--out: invalid output_file value: '/tmp'"),  # refused before tuning, not after
+        (["--out", "/tmp"], "argument --out: /tmp is a directory; name a file"),  # refused before tuning, not after
     ],
 )
 def test_tune_bad_input_is_one_line_naming_the_option_and_exit_2(args, word):
