@@ -85,3 +85,11 @@ def test_a_diverging_loop_is_reported_with_its_step_and_valid_json():
     assert "Warning" not in done.stderr
     plain = evaluate("--k1", "0", "--k3", "1e6")
     assert plain.returncode == 1 and plain.stdout == "" and "diverged at step 52" in plain.stderr
+
+
+def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers():
+    done = evaluate("--k1", "0", "--k3", "2.5", "--dt", "1e-9")  # 7e10 steps: a MemoryError before
+    assert done.returncode == 2 and done.stdout == ""
+    line = done.stderr.strip()
+    assert len(line.splitlines()) == 1 and line.startswith("sso_tuner: error: dt = 1e-09 s over t_final = 70.0 s")
+    assert "1,564.6 GiB" in line and "GiB available" in line

@@ -10,6 +10,8 @@ Candidates are split over the cores with ``numba.prange``.
 
 from __future__ import annotations
 
+import os
+
 import numba
 import numpy as np
 
@@ -92,6 +94,31 @@ def check_population(gains: np.ndarray, *, b: float) -> np.ndarray:
     return np.ascontiguousarray(array)
 
 
+class InsufficientMemoryError(ValueError):
+    """A scenario needs more memory than the machine has; the message gives both numbers."""
+
+
+def available_memory_bytes() -> int:
+    """What the machine can still give this process (MemAvailable), in bytes."""
+    with open("/proc/meminfo") as meminfo:
+        for line in meminfo:
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def check_memory_for_master(scenario: Scenario) -> None:
+    """InsufficientMemoryError if the master trajectory, (N+1, 3) floats, would not fit in memory."""
+    needed = (scenario.n_steps + 1) * 3 * 8
+    available = available_memory_bytes()
+    if needed > available:
+        raise InsufficientMemoryError(
+            f"dt = {scenario.dt!r} s over t_final = {scenario.t_final!r} s is {scenario.n_steps:.3g} steps, whose "
+            f"master trajectory needs {needed / 2**30:,.1f} GiB; this machine has {available / 2**30:,.1f} GiB "
+            "available: use a larger dt or a shorter t_final"
+        )
+
+
 class BatchEvaluator:
     """TSS of populations of gains under one scenario.
 
@@ -109,6 +136,7 @@ class BatchEvaluator:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self._params = scenario.params.as_tuple()
+        check_memory_for_master(scenario)
         self.master = _master_trajectory(
             np.asarray(scenario.master_x0, dtype=float), scenario.n_steps, scenario.dt, *self._params
         )
