@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -106,3 +107,26 @@ def test_late_step_counter_reads_only_what_was_appended(tmp_path):
     _logs(tmp_path, 4, late={0, 3})
     assert counter.update() == 2
     assert counter.update() == 2  # nothing new, nothing counted twice
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("backstepping_controller:\n  ros__parameters:\n    k3: [1, 2\n", "is not valid YAML at line 4, column 1"),
+        ("backstepping_controler:\n  ros__parameters:\n    k3: 2.0\n", "names node 'backstepping_controler'"),
+        ("- k3\n", "must map node names to their ros__parameters"),
+        ("/colpitts_slave:\n  k3: 2.0\n", "node '/colpitts_slave' needs a ros__parameters mapping"),
+    ],
+)
+def test_a_bad_params_file_is_refused_before_any_process_starts(tmp_path, text, message):
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        RunConfig(params_file=str(path))
+
+
+def test_the_shipped_params_file_and_wildcards_are_accepted(tmp_path):
+    RunConfig(params_file=str(Path(__file__).parents[1] / "ros2_ws/src/colpitts_bringup/config/paper_gains.yaml"))
+    wildcard = tmp_path / "all.yaml"
+    wildcard.write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n")
+    RunConfig(params_file=str(wildcard))

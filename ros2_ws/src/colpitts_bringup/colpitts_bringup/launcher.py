@@ -119,6 +119,34 @@ def refuse_if_domain_in_use(node: SupervisorNode, *, ours_started: bool) -> None
         )
 
 
+WILDCARD_NODES = ("/**", "**")  # rcl's "every node" keys of a --params-file
+
+
+def check_params_file(path: str) -> None:
+    """ValueError naming the problem unless ``path`` is a --params-file for the ring nodes: YAML, node name ->
+    ``ros__parameters`` mapping, each name one of the ring's nodes (or a wildcard)."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"--params: no such file: {path}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"--params: cannot read {path}: {error}") from None
+    except yaml.YAMLError as error:
+        where = getattr(error, "problem_mark", None)
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where is not None else ""
+        raise ValueError(f"--params: {path} is not valid YAML{at}: {getattr(error, 'problem', error)}") from None
+    if not isinstance(document, dict):
+        raise ValueError(f"--params: {path} must map node names to their ros__parameters")
+    for key, section in document.items():
+        name = str(key)
+        if name not in WILDCARD_NODES and name.lstrip("/") not in RING_NODES:
+            raise ValueError(
+                f"--params: {path} names node {name!r}, which is not in the graph ({', '.join(RING_NODES)})"
+            )
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ValueError(f"--params: {path}: node {name!r} needs a ros__parameters mapping")
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """One run of the graph, validated at construction (the scenario checks duration, rate and enable time)."""
@@ -152,8 +180,8 @@ class RunConfig:
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
-        if self.params_file is not None and not Path(self.params_file).is_file():
-            raise ValueError(f"--params: no such file: {self.params_file}")
+        if self.params_file is not None:
+            check_params_file(self.params_file)
 
     @property
     def scenario(self) -> Scenario:
