@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -169,3 +170,24 @@ def test_gain_events_from_parameter_events(tmp_path):
         ("new", "k3", 2.4982, 0),
         ("changed", "k3", 2.0, 2),
     ]
+
+
+def test_report_flags_a_bag_with_repeated_steps_or_states_the_scheme_does_not_give(tmp_path, trajectory, capsys):
+    repeated = tmp_path / "repeated"
+    write_trajectory_bag(repeated, trajectory, repeat_steps=[10, 11])
+    tampered_slave = trajectory.slave.copy()
+    tampered_slave[3000:] += 1e-3  # as if another publisher's states had been integrated from step 3000
+    tampered = tmp_path / "tampered"
+    write_trajectory_bag(tampered, dataclasses.replace(trajectory, slave=tampered_slave))
+    reasons = report(open_bag(repeated))["not_trustworthy"]
+    assert reasons == ["/master/state has 2 repeated step(s)", "/slave/state has 2 repeated step(s)"]
+    [reason] = report(open_bag(tampered))["not_trustworthy"]
+    assert reason.startswith("the states differ from the offline twin by up to 0.001")
+    assert main(["report", str(tampered), "--no-figures"]) == 1
+    captured = capsys.readouterr()
+    assert "NOT TRUSTWORTHY: the states differ from the offline twin" in captured.out
+    assert captured.err.strip().startswith("colpitts_analysis: error: not trustworthy: the states differ")
+
+
+def test_report_of_an_honest_bag_is_trusted(bag_dir):
+    assert report(open_bag(bag_dir))["not_trustworthy"] is None

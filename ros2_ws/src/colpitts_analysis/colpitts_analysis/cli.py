@@ -23,6 +23,7 @@ from colpitts_recorder.metadata import MetadataError
 from colpitts_recorder.recover import RecoverError, recover
 
 PROG = "colpitts_analysis"
+UNTRUSTWORTHY_EXIT_STATUS = 1
 
 
 def build_parser() -> ArgumentParser:
@@ -98,6 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         options = build_parser().parse_args(argv)
         data, text = _execute(options)
         print(json.dumps(data) if options.json else text)
+        if data.get("not_trustworthy"):  # a report whose numbers must not be taken as the run's
+            print(f"{PROG}: error: not trustworthy: {'; '.join(data['not_trustworthy'])}", file=sys.stderr)
+            return UNTRUSTWORTHY_EXIT_STATUS
         return 0
 
     return run(

@@ -66,6 +66,23 @@ def info(bag: Bag) -> dict[str, Any]:
     }
 
 
+TWIN_TOLERANCE = 1e-9  # relative: a recorded run of the scheme equals its offline twin to the last bits
+
+
+def untrustworthy(run: Run, twin: dict[str, float] | None) -> list[str]:
+    """Why the recorded states cannot be the scheme's run: repeated steps, or states the offline twin does not
+    reproduce (only checked where there is a twin: one set of gains while enabled)."""
+    reasons = [f"{topic} has {count} repeated step(s)" for topic, count in sorted(run.duplicates.items())]
+    if twin is not None:
+        scale = max(1.0, float(np.max(np.abs(run.master))), float(np.max(np.abs(run.slave))))
+        if not twin["max_state_difference"] <= TWIN_TOLERANCE * scale:
+            reasons.append(
+                f"the states differ from the offline twin by up to {twin['max_state_difference']:.3g} "
+                f"(tolerance {TWIN_TOLERANCE * scale:.3g})"
+            )
+    return reasons
+
+
 def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: Path | None = None) -> dict[str, Any]:
     """The paper's figures of merit for the run of ``bag``, and its PNG figures in ``out_dir`` (if given)."""
     if not threshold > 0:
@@ -83,7 +100,8 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
         "settling_after_enable_s": None if settle is None or k_on is None else settle - k_on * run.dt,
         "peak_error_after_enable": metrics.peak_error(run),
         "final_error_norm": float(metrics.error_norms(run)[-1]),
-        "offline": metrics.offline_twin(run),
+        "offline": (twin := metrics.offline_twin(run)),
+        "not_trustworthy": untrustworthy(run, twin) or None,
         "parameter_events": [asdict(e) for e in run.gain_events],
         "figures": [str(p) for p in write_figures(run, out_dir)] if out_dir is not None else [],
     }

@@ -58,6 +58,7 @@ class Run:
     gains: np.ndarray
     gain_events: list[GainEvent]
     notes: list[str] = field(default_factory=list)
+    duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
 
     @property
     def n_steps(self) -> int:
@@ -127,13 +128,22 @@ def extract_run(bag: Bag) -> Run:
     states: dict[str, dict[int, tuple[float, float, float, float]]] = {MASTER_STATE_TOPIC: {}, SLAVE_STATE_TOPIC: {}}
     control: list[tuple[int, float, bool, float, float, float]] = []
     events: list[GainEvent] = []
+    duplicates: dict[str, int] = {}
+    control_seen: set[int] = set()
     for raw, m in bag.decoded(topics):
-        if raw.topic == CONTROL_TOPIC:
-            control.append((int(m.step), m.u, bool(m.enabled), m.k1, m.k2, m.k3))
-        elif raw.topic == PARAMETER_EVENTS_TOPIC:
+        if raw.topic == PARAMETER_EVENTS_TOPIC:
             events += _parameter_events(raw.log_time_ns, m, CONTROLLER_NAME)
+            continue
+        step = int(m.step)
+        if raw.topic == CONTROL_TOPIC:
+            if step in control_seen:
+                duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
+            control_seen.add(step)
+            control.append((step, m.u, bool(m.enabled), m.k1, m.k2, m.k3))
         else:
-            states[raw.topic][int(m.step)] = (m.t, m.x, m.y, m.z)
+            if step in states[raw.topic]:
+                duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
+            states[raw.topic][step] = (m.t, m.x, m.y, m.z)
     master, slave = states[MASTER_STATE_TOPIC], states[SLAVE_STATE_TOPIC]
     common = sorted(set(master) & set(slave))
     if len(common) < 2:
@@ -160,4 +170,5 @@ def extract_run(bag: Bag) -> Run:
         gains=np.array(list(zip(columns[3], columns[4], columns[5], strict=True)), dtype=float).reshape(-1, 3),
         gain_events=events,
         notes=notes,
+        duplicates=duplicates,
     )

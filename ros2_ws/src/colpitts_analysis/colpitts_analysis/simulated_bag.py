@@ -8,6 +8,7 @@ offline simulator's output, and gives the benchmarks a realistic message mix.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from rclpy.serialization import serialize_message
@@ -39,9 +40,17 @@ def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> Non
 
 
 def write_trajectory_bag(
-    bag_dir: Path | str, trajectory: Trajectory, *, options: WriterOptions | None = None, last_step: int | None = None
+    bag_dir: Path | str,
+    trajectory: Trajectory,
+    *,
+    options: WriterOptions | None = None,
+    last_step: int | None = None,
+    repeat_steps: Sequence[int] = (),
 ) -> BagMetadata:
-    """Write steps 0..``last_step`` (default all) of ``trajectory`` as a bag; return its metadata."""
+    """Write steps 0..``last_step`` (default all) of ``trajectory`` as a bag; return its metadata.
+
+    The states of ``repeat_steps`` are written twice, as a second publisher on the ring topics would have.
+    """
     scenario, gains = trajectory.scenario, trajectory.gains
     n = scenario.n_steps if last_step is None else last_step
     topics = {
@@ -65,7 +74,8 @@ def write_trajectory_bag(
                 msg = OscillatorState(step=k, t=k * scenario.dt, x=states[k, 0], y=states[k, 1], z=states[k, 2])
                 msg.header.frame_id = frame
                 _stamp(msg, t_ns)
-                writer.write(topic, serialize_message(msg), log_time_ns=t_ns, publish_time_ns=t_ns)
+                for _ in range(2 if k in repeat_steps else 1):
+                    writer.write(topic, serialize_message(msg), log_time_ns=t_ns, publish_time_ns=t_ns)
             if k < scenario.n_steps:
                 control = ControlInput(
                     step=k,

@@ -81,6 +81,7 @@ def format_report(data: dict[str, Any]) -> str:
             f"{offline['max_state_difference']:.3g} (from step {offline['from_step']})"
         ),
     ]
+    lines += [f"NOT TRUSTWORTHY: {reason}" for reason in data["not_trustworthy"] or ()]
     lines += _events(data["parameter_events"])
     lines += [f"figure        {p}" for p in data["figures"]]
     return "\n".join(lines)
