@@ -196,6 +196,21 @@ def test_sigkill_then_recover_keeps_the_flushed_chunks(ros, tmp_path):
         assert {c.topic: c.msgcount for c in reader.connections}["/slave/state"] == N
 
 
+def test_play_onto_topics_with_a_live_publisher_is_refused_naming_it(ros, recorded):
+    done = subprocess.run(
+        [sys.executable, "-m", "colpitts_analysis", "play", str(recorded), "--topics", "/master/state", "/clock"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    [line] = done.stderr.strip().splitlines()
+    # Named, or (discovery names a node a second or two after its publishers) not yet: refused either way.
+    assert line.startswith("colpitts_analysis: error: /master/state has a live publisher (")
+    assert "(/bag_test_feeder)" in line or "(a node not discovered by name yet)" in line
+    assert line.endswith("or --force")
+
+
 def test_play_into_a_subscriber(ros, recorded):
     node, executor = ros
     got: dict[str, list[int]] = {"/master/state": [], CONTROL_TOPIC: []}
@@ -222,6 +237,7 @@ def test_play_into_a_subscriber(ros, recorded):
             "--wait-for",
             "/master/state",
             CONTROL_TOPIC,
+            "--force",  # the feeder's publishers of the same topics are still alive
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

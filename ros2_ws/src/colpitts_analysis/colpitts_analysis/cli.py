@@ -49,6 +49,7 @@ def build_parser() -> ArgumentParser:
         "--wait-for", nargs="+", default=[], metavar="TOPIC", help="start once these topics have a subscriber"
     )
     p.add_argument("--wait-timeout", type=finite_float, default=30.0, help="for --wait-for, s (default 30)")
+    p.add_argument("--force", action="store_true", help="play even onto topics that a running graph publishes")
     p = verbs.add_parser("export", parents=[common], help="one CSV per topic")
     p.add_argument("--out", metavar="DIR", help="directory for the CSV files (default BAG_csv beside the bag)")
     p.add_argument("--force", action="store_true", help="overwrite CSV files that are there already")
@@ -89,7 +90,12 @@ def _execute(options: Any) -> tuple[dict[str, Any], str]:
     from colpitts_analysis.play import play  # rclpy only for this verb
 
     data = play(
-        bag, rate=options.rate, topics=options.topics, wait_for=options.wait_for, wait_timeout=options.wait_timeout
+        bag,
+        rate=options.rate,
+        topics=options.topics,
+        wait_for=options.wait_for,
+        wait_timeout=options.wait_timeout,
+        force=options.force,
     )
     return data, format_play(data)
 

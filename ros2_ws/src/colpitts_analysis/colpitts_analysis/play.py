@@ -6,6 +6,12 @@ offered (reliability, durability, depth from ``offered_qos_profiles``).
 Message *i* is sent at ``(log_time_i - log_time_0) / rate`` after the start:
 the log times of a sim-time recording are sim time, so ``--rate 1`` replays
 at the run's sim speed.
+
+Before publishing, it looks for live publishers of the same topics for up to
+``LIVE_CHECK_S`` and refuses (unless ``force``): replayed states on the topics
+of a running graph would be integrated as its own (that graph's nodes would
+also notice the foreign publisher and end the run). /parameter_events, which
+every node publishes, is not looked at.
 """
 
 from __future__ import annotations
@@ -21,10 +27,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from colpitts_analysis.bag import Bag, BagError
+from colpitts_graph.topics import PARAMETER_EVENTS_TOPIC, UNKNOWN_NODE_NAME
 from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import message_class
 
 PLAYER_NODE = "colpitts_player"
+LIVE_CHECK_S = 1.0
 _SLEEP_GRAIN = 0.002
 _DEFAULT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -66,6 +74,35 @@ class Player(Node):
                 raise BagError(f"{bag.path}: cannot play {topic}: {error}") from None
             self.publishers_by_topic[topic] = self.create_publisher(cls, topic, playback_qos(offered.get(topic, [])))
 
+    def refuse_live_topics(self, within_s: float) -> None:
+        """BagError naming a played topic that a node besides this one publishes, looked for ``within_s``.
+
+        A publisher discovered before its node's name counts too; the look goes on to the end of the window for
+        its name.
+        """
+        end = time.monotonic() + within_s
+        while True:
+            last_look = time.monotonic() >= end
+            for topic in self.publishers_by_topic:
+                if topic == PARAMETER_EVENTS_TOPIC:
+                    continue
+                infos = self.get_publishers_info_by_topic(topic)
+                others = [
+                    f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                    for info in infos
+                    if info.node_name not in (PLAYER_NODE, UNKNOWN_NODE_NAME)
+                ]
+                if not others and last_look and any(info.node_name == UNKNOWN_NODE_NAME for info in infos):
+                    others = ["a node not discovered by name yet"]
+                if others:
+                    raise BagError(
+                        f"{topic} has a live publisher ({', '.join(others)}): playing would mix the bag into a "
+                        "running graph; stop it, use another ROS_DOMAIN_ID, or --force"
+                    )
+            if last_look:
+                return
+            time.sleep(0.05)
+
     def wait_for_subscribers(self, topics: Sequence[str], timeout: float) -> None:
         """Block until every topic in ``topics`` has a matched subscriber; ``BagError`` after ``timeout`` s."""
         deadline = time.monotonic() + timeout
@@ -86,6 +123,7 @@ def play(
     topics: Sequence[str] | None = None,
     wait_for: Sequence[str] = (),
     wait_timeout: float = 30.0,
+    force: bool = False,
     args: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Publish the messages of ``bag`` (``topics``, default all with messages); return what was sent."""
@@ -99,6 +137,8 @@ def play(
     sent = dict.fromkeys(chosen, 0)
     try:
         node = Player(bag, chosen)
+        if not force:
+            node.refuse_live_topics(LIVE_CHECK_S)
         node.wait_for_subscribers(wait_for, wait_timeout)
         start_wall, start_log = time.monotonic(), None
         for raw in bag.messages(chosen):

@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from colpitts_graph.spinner import Spinner
+from colpitts_graph.topics import UNKNOWN_NODE_NAME
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
@@ -96,7 +97,6 @@ def check_finite(
 
 
 PUBLISHER_CHECK_PERIOD_S = 0.1
-UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # what the graph API names an endpoint whose node is not discovered yet
 
 
 class PublisherGuard:

@@ -25,6 +25,8 @@ SLAVE_NODE = "colpitts_slave"
 CONTROLLER_NODE = "backstepping_controller"
 SUPERVISOR_NODE = "colpitts_supervisor"
 RECORDER_NODE = "colpitts_recorder"
+# What the graph API names an endpoint whose node is not discovered yet (it gets its name a moment later).
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
 # Topics.
 MASTER_STATE_TOPIC = "/master/state"
