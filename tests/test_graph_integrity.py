@@ -1,5 +1,6 @@
 """Nothing foreign gets into a run: a second publisher on a ring topic ends it naming the intruder; a second graph
-on the same domain is refused before it starts, and the first runs on undisturbed."""
+on the same domain is refused before it starts, and the first runs on undisturbed; ``play`` onto a live graph is
+refused, and forced it ends the run instead of mixing into it."""
 
 from __future__ import annotations
 
@@ -13,6 +14,10 @@ import rclpy
 from node_processes import alive, start_long_run
 from rclpy.node import Node
 
+from colpitts_analysis.simulated_bag import write_trajectory_bag
+from colpitts_core.gains import Gains
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
 from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
@@ -82,3 +87,34 @@ def test_a_second_graph_on_the_domain_is_refused_and_the_first_runs_on(tmp_path)
         first.send_signal(subprocess.signal.SIGINT)
         first.wait(timeout=60)
     assert first.returncode == 130
+
+
+def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
+    bag = tmp_path / "bag"
+    write_trajectory_bag(bag, simulate(Scenario(dt=1e-3, t_final=0.5), Gains(k1=0.0, k3=2.5)))
+    log = tmp_path / "launcher.err"
+    launcher, children = start_long_run(log, "composed")
+    try:
+        refused = subprocess.run(
+            [sys.executable, "-m", "colpitts_analysis", "play", str(bag), "--topics", "/master/state"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert refused.returncode == 2 and "has a live publisher" in refused.stderr
+        assert launcher.poll() is None  # the run goes on
+        forced = subprocess.run(
+            [sys.executable, "-m", "colpitts_analysis", "play", str(bag), "--topics", "/master/state", "--force"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert forced.returncode == 0, forced.stderr
+        launcher.wait(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    err = log.read_text()
+    assert launcher.returncode == 1 and "a foreign publisher on /master/state: node /colpitts_player" in err
+    assert launcher.stdout.read() == ""
+    assert not any(alive(pid) for pid in children)

@@ -32,7 +32,7 @@ from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import message_class
 
 PLAYER_NODE = "colpitts_player"
-LIVE_CHECK_S = 1.0
+LIVE_CHECK_S = 3.0  # discovery of another process's publishers took up to 2.6 s here (1 s missed a live graph)
 _SLEEP_GRAIN = 0.002
 _DEFAULT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
