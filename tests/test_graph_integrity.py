@@ -91,7 +91,8 @@ def test_a_second_graph_on_the_domain_is_refused_and_the_first_runs_on(tmp_path)
 
 def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
     bag = tmp_path / "bag"
-    write_trajectory_bag(bag, simulate(Scenario(dt=1e-3, t_final=0.5), Gains(k1=0.0, k3=2.5)))
+    # 5 s of states: longer than the middleware may take to discover the player (up to ~3 s here).
+    write_trajectory_bag(bag, simulate(Scenario(dt=1e-3, t_final=5.0), Gains(k1=0.0, k3=2.5)))
     log = tmp_path / "launcher.err"
     launcher, children = start_long_run(log, "composed")
     try:

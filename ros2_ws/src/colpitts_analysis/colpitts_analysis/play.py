@@ -32,7 +32,7 @@ from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import message_class
 
 PLAYER_NODE = "colpitts_player"
-LIVE_CHECK_S = 3.0  # discovery of another process's publishers took up to 2.6 s here (1 s missed a live graph)
+LIVE_CHECK_S = 3.5  # discovery of another process's publishers took up to 3.1 s here (Fast DDS re-announces every 3 s)
 _SLEEP_GRAIN = 0.002
 _DEFAULT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -61,17 +61,23 @@ def playback_qos(offered: list[dict[str, Any]]) -> QoSProfile:
 
 
 class Player(Node):
-    """One publisher per topic of the bag (``topics``: a subset), each with the recorded type and QoS."""
+    """One publisher per topic of the bag (``topics``: a subset), each with the recorded type and QoS, made by
+    ``advertise``: only after ``refuse_live_topics``, since a running graph's nodes end their run as soon as a
+    second publisher appears on a ring topic, before anything is published on it."""
 
     def __init__(self, bag: Bag, topics: Sequence[str]) -> None:
         super().__init__(PLAYER_NODE)
-        offered = {t.name: t.offered_qos_profiles for t in bag.metadata.topics}
+        self._bag, self._topics = bag, list(topics)
         self.publishers_by_topic = {}
-        for topic in topics:
+
+    def advertise(self) -> None:
+        """Create the publishers."""
+        offered = {t.name: t.offered_qos_profiles for t in self._bag.metadata.topics}
+        for topic in self._topics:
             try:
-                cls = message_class(bag.topics[topic].type)
+                cls = message_class(self._bag.topics[topic].type)
             except DefinitionNotFoundError as error:
-                raise BagError(f"{bag.path}: cannot play {topic}: {error}") from None
+                raise BagError(f"{self._bag.path}: cannot play {topic}: {error}") from None
             self.publishers_by_topic[topic] = self.create_publisher(cls, topic, playback_qos(offered.get(topic, [])))
 
     def refuse_live_topics(self, within_s: float) -> None:
@@ -83,14 +89,14 @@ class Player(Node):
         end = time.monotonic() + within_s
         while True:
             last_look = time.monotonic() >= end
-            for topic in self.publishers_by_topic:
+            for topic in self._topics:
                 if topic == PARAMETER_EVENTS_TOPIC:
                     continue
                 infos = self.get_publishers_info_by_topic(topic)
                 others = [
                     f"{info.node_namespace.rstrip('/')}/{info.node_name}"
                     for info in infos
-                    if info.node_name not in (PLAYER_NODE, UNKNOWN_NODE_NAME)
+                    if info.node_name != UNKNOWN_NODE_NAME
                 ]
                 if not others and last_look and any(info.node_name == UNKNOWN_NODE_NAME for info in infos):
                     others = ["a node not discovered by name yet"]
@@ -139,6 +145,7 @@ def play(
         node = Player(bag, chosen)
         if not force:
             node.refuse_live_topics(LIVE_CHECK_S)
+        node.advertise()
         node.wait_for_subscribers(wait_for, wait_timeout)
         start_wall, start_log = time.monotonic(), None
         for raw in bag.messages(chosen):

@@ -67,7 +67,11 @@ SERVICE_TIMEOUT_S = 10.0
 DEATH_POLL_S = 0.1
 FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_S, so noticed within 1 s
 ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
-DISCOVERY_S = 0.5  # how long the launcher looks for another graph's nodes before starting its own
+# Another graph's nodes may take up to one participant re-announcement period of Fast DDS (3 s) to be
+# discovered (measured here: 0 to 3.1 s). The launcher looks PRE_SPAWN_LOOK_S before it starts any process, and
+# does not start the ring before DISCOVERY_S have passed since it joined the domain.
+PRE_SPAWN_LOOK_S = 0.5
+DISCOVERY_S = 3.5
 RUN_FAILED = 1
 
 LAYOUTS = ("composed", "separate")
@@ -100,9 +104,9 @@ def graph_already_there(counts: Counter[str], *, ours_started: bool) -> list[str
 
 
 def look_for_another_graph(node: SupervisorNode) -> None:
-    """DomainInUseError if another graph's nodes show up within ``DISCOVERY_S`` (the middleware discovers in its
-    own threads: nothing to spin)."""
-    end = time.monotonic() + DISCOVERY_S
+    """DomainInUseError if another graph's nodes show up within ``PRE_SPAWN_LOOK_S`` (the middleware discovers in
+    its own threads: nothing to spin)."""
+    end = time.monotonic() + PRE_SPAWN_LOOK_S
     while time.monotonic() < end and not _signals_received:
         refuse_if_domain_in_use(node, ours_started=False)
         time.sleep(0.05)
@@ -242,11 +246,13 @@ class Run:
         *,
         late_steps: LateStepCounter,
         status_line: StatusLine,
+        discovery_end: float,
     ) -> None:
         self.config, self.node, self.processes = config, node, processes
         self.late_steps, self.status_line = late_steps, status_line
         self.spinner = Spinner([node])
         self._enable_future = None
+        self.discovery_end = discovery_end
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
         """Spin until ``condition()`` is truthy; RunError on a dead node or after ``timeout_s``."""
@@ -269,6 +275,11 @@ class Run:
         dead = first_dead(self.processes)
         if dead is not None:
             raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+
+    def discovery_over(self) -> bool:
+        """DomainInUseError on another graph's nodes; whether the discovery window (``DISCOVERY_S``) is over."""
+        refuse_if_domain_in_use(self.node, ours_started=True)
+        return time.monotonic() >= self.discovery_end
 
     def check_heartbeats(self) -> None:
         """RunError naming the ring nodes (and their process) that sent no heartbeat for ``FROZEN_AFTER_S``."""
@@ -319,9 +330,9 @@ class Run:
             timeout_s=CONNECT_TIMEOUT_S,
             what=lambda: f"graph not connected: {node.connection_gap()}",
         )
-        # Once this graph is discovered, another one started meanwhile would be too: its services would answer
-        # this run's calls.
-        refuse_if_domain_in_use(node, ours_started=True)
+        # Until the discovery window is over, another graph may still show up; its services would answer this
+        # run's calls and its nodes hear this run's messages.
+        self.spin_until(self.discovery_over, timeout_s=DISCOVERY_S + 1.0, what=lambda: "the discovery window")
         n, enable_step = scenario.n_steps, scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
@@ -425,6 +436,7 @@ def launch(
         params_file.write_text(yaml.safe_dump(node_parameters(config, log_dir=log_dir)))
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(recording=config.record_dir is not None)
+        discovery_end = time.monotonic() + DISCOVERY_S
         try:
             look_for_another_graph(node)
         except DomainInUseError as error:
@@ -435,7 +447,14 @@ def launch(
         ring = [p for p in processes if p.name != RECORDER_NODE]
         recorder = [p for p in processes if p.name == RECORDER_NODE]
         status, error = 0, None
-        run = Run(config, node, processes, late_steps=LateStepCounter(log_dir), status_line=status_line)
+        run = Run(
+            config,
+            node,
+            processes,
+            late_steps=LateStepCounter(log_dir),
+            status_line=status_line,
+            discovery_end=discovery_end,
+        )
         try:
             run.execute()
         except RunError as failure:

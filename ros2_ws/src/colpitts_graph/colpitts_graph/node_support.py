@@ -14,6 +14,7 @@ import gc
 import math
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -97,6 +98,7 @@ def check_finite(
 
 
 PUBLISHER_CHECK_PERIOD_S = 0.1
+UNNAMED_GRACE_S = 1.0
 
 
 class PublisherGuard:
@@ -104,25 +106,34 @@ class PublisherGuard:
     it subscribes to: a second publisher's messages would be integrated as if they were the ring's.
 
     Checked from the ROS graph every ``PUBLISHER_CHECK_PERIOD_S`` of steady time, so no per-message cost; a
-    publisher that appears is noticed within that period.
+    publisher is noticed within that period of its discovery. The middleware may know an endpoint a moment
+    before its node's name (about 0.1 s here): an unnamed publisher is foreign once it stayed unnamed for
+    ``UNNAMED_GRACE_S``. Publishers are told apart by node name: a second graph with the same node names is the
+    launcher's to refuse (it looks for one before it starts a run).
     """
 
     def __init__(self, node: Node, expected: dict[str, str]) -> None:
         self._node, self._expected = node, expected  # topic -> the name of the node that must be its publisher
+        self._unnamed_since: dict[bytes, float] = {}  # endpoint GID -> when first seen without a node name
         node.create_timer(PUBLISHER_CHECK_PERIOD_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def check(self) -> None:
-        namespace = self._node.get_namespace()
+        namespace, now = self._node.get_namespace(), time.monotonic()
         for topic, name in self._expected.items():
             for info in self._node.get_publishers_info_by_topic(topic):
                 if info.node_name == UNKNOWN_NODE_NAME:
-                    continue  # discovered before its node's name: known, and checked, at a later look
-                if (info.node_name, info.node_namespace) != (name, namespace):
-                    who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
-                    raise ForeignPublisherError(
-                        self._node.get_name(),
-                        f"a foreign publisher on {topic}: node {who} (only {name} may publish there); stopping",
-                    )
+                    first_seen = self._unnamed_since.setdefault(bytes(info.endpoint_gid), now)
+                    if now - first_seen < UNNAMED_GRACE_S:
+                        continue
+                    who = f"a node still unnamed after {UNNAMED_GRACE_S:g} s"
+                elif (info.node_name, info.node_namespace) == (name, namespace):
+                    continue
+                else:
+                    who = f"node {info.node_namespace.rstrip('/')}/{info.node_name}"
+                raise ForeignPublisherError(
+                    self._node.get_name(),
+                    f"a foreign publisher on {topic}: {who} (only {name} may publish there); stopping",
+                )
 
 
 def declare_min_subscribers(node: Node, topic: str) -> int:
