@@ -173,6 +173,17 @@ def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
+def test_a_launcher_killed_with_sigkill_takes_its_nodes_along(tmp_path, layout):
+    launcher, children = start_long_run(tmp_path / "launcher.err", layout)
+    launcher.kill()
+    launcher.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while any(alive(pid) for pid in children):  # SIGTERMed by the kernel when their parent died
+        assert time.monotonic() < deadline, "a node outlived a SIGKILLed launcher"
+        time.sleep(0.1)
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
     log = tmp_path / "launcher.err"
     launcher, children = start_long_run(log, layout)

@@ -15,6 +15,8 @@ import sys
 import time
 from dataclasses import dataclass
 
+from colpitts_graph.interrupt import EXIT_WITH_PARENT_ENV
+
 
 @dataclass(frozen=True)
 class NodeSpec:
@@ -40,7 +42,10 @@ class NodeProcess:
     def __init__(self, spec: NodeSpec) -> None:
         self.spec = spec
         self.popen = subprocess.Popen(
-            [sys.executable, "-m", spec.module, *spec.args], stdout=sys.stderr, start_new_session=True
+            [sys.executable, "-m", spec.module, *spec.args],
+            stdout=sys.stderr,
+            start_new_session=True,
+            env={**os.environ, EXIT_WITH_PARENT_ENV: "1"},  # if the launcher is killed, its nodes go too
         )
         if spec.fifo_priority > 0:
             # Set at once, while the child is still starting Python: the DDS threads it creates later inherit it.
