@@ -13,7 +13,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Launcher, supervisor, parameter command and recorder for the Colpitts synchronisation graph.",
+    description="Launcher (layouts, supervisor, run logs, status line) and parameter command of the Colpitts graph.",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

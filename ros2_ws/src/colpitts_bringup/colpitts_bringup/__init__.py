@@ -1,1 +1,1 @@
-"""Launcher, supervisor, parameter command and recorder for the Colpitts synchronisation graph."""
+"""Launcher (layouts, supervisor, run logs, status line) and parameter command of the Colpitts synchronisation graph."""

@@ -313,7 +313,7 @@ class Run:
         return response
 
     def request_enable(self) -> None:
-        """Enable the controller now, without waiting: the supervisor keeps receiving while the call is in flight."""
+        """Enable the controller now, without waiting: the supervisor keeps watching while the call is in flight."""
         self._enable_future = self.node.enable.call_async(SetBool.Request(data=True))
 
     @property
@@ -427,7 +427,8 @@ def launch(
     """Run the graph once: (exit status, summary or None, error message or None)."""
     for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
         signal.signal(sig, _interrupt)
-    if config.priority:  # before rclpy starts its threads, so that they inherit it: the supervisor must keep up
+    # Before rclpy starts its threads, so that they inherit it: FIFO nodes must not starve the liveness checks.
+    if config.priority:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
     status_line = status_line or StatusLine(sys.stdout, active=False)
     with tempfile.TemporaryDirectory(prefix="colpitts_run_") as tmp:

@@ -65,18 +65,6 @@ RING_QOS = QoSProfile(
 )
 """QoS of /master/state, /slave/state and /controller/u (publishers and subscribers)."""
 
-OBSERVER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-"""QoS of a subscriber outside the ring that must not miss a step (the launcher's supervisor, a recorder).
-
-Outside the ring nobody waits for it, so in an as-fast-as-possible run on a busy machine it can fall far
-behind; keep-all on the reader side means the DDS threads keep queueing what the node has not yet taken
-(a keep-last 1000 reader lost states after one starved second). Compatible with the RING_QOS publishers.
-"""
-
 CLOCK_QOS = RING_QOS
 """QoS of the /clock publisher (every step) and of a recorder's /clock subscription.
 
