@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import re
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from colpitts_bringup.launcher import NODE_PACKAGES, RunConfig, node_parameters, node_specs
+from colpitts_bringup.launcher import NODE_PACKAGES, RunConfig, graph_already_there, node_parameters, node_specs
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
 from colpitts_graph.container import ComponentError, load_node_class, main
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
@@ -130,3 +131,18 @@ def test_the_shipped_params_file_and_wildcards_are_accepted(tmp_path):
     wildcard = tmp_path / "all.yaml"
     wildcard.write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n")
     RunConfig(params_file=str(wildcard))
+
+
+def test_another_graph_is_told_from_this_runs_own_nodes_by_count():
+    alone = Counter({"colpitts_supervisor": 1})
+    assert graph_already_there(alone, own={"colpitts_supervisor"}) == []
+    other = Counter({"colpitts_supervisor": 2, "colpitts_master": 1, "colpitts_slave": 1})
+    assert graph_already_there(other, own={"colpitts_supervisor"}) == [
+        "colpitts_master",
+        "colpitts_slave",
+        "colpitts_supervisor",
+    ]
+    ours = {"colpitts_supervisor", *RING}
+    assert graph_already_there(Counter(ours), own=ours) == []
+    # A recorder this run does not have is another graph's.
+    assert graph_already_there(Counter([*ours, "colpitts_recorder"]), own=ours) == ["colpitts_recorder"]

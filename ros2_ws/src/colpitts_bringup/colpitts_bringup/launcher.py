@@ -95,12 +95,13 @@ class DomainInUseError(Exception):
     """Another graph's nodes are on this ROS domain; the message names them and says how to avoid it."""
 
 
-def graph_already_there(counts: Counter[str], *, ours_started: bool) -> list[str]:
-    """The names of a run's nodes that ``counts`` (nodes per name on the domain) holds besides this run's own:
-    before this run's processes start, only its supervisor is there."""
-    own = {name: 1 for name in (*RING_NODES, RECORDER_NODE)} if ours_started else {}
-    own[SUPERVISOR_NODE] = 1
-    return [name for name in (*RING_NODES, RECORDER_NODE, SUPERVISOR_NODE) if counts[name] > own.get(name, 0)]
+GRAPH_NODES = (*RING_NODES, RECORDER_NODE, SUPERVISOR_NODE)
+
+
+def graph_already_there(counts: Counter[str], *, own: set[str]) -> list[str]:
+    """The names of a run's nodes that ``counts`` (nodes per name on the domain) holds besides this run's ``own``
+    (before its processes start: its supervisor only)."""
+    return [name for name in GRAPH_NODES if counts[name] > (name in own)]
 
 
 def look_for_another_graph(node: SupervisorNode) -> None:
@@ -108,13 +109,13 @@ def look_for_another_graph(node: SupervisorNode) -> None:
     its own threads: nothing to spin)."""
     end = time.monotonic() + PRE_SPAWN_LOOK_S
     while time.monotonic() < end and not _signals_received:
-        refuse_if_domain_in_use(node, ours_started=False)
+        refuse_if_domain_in_use(node, own={SUPERVISOR_NODE})
         time.sleep(0.05)
 
 
-def refuse_if_domain_in_use(node: SupervisorNode, *, ours_started: bool) -> None:
-    """DomainInUseError if another graph's nodes are on the domain."""
-    found = graph_already_there(node.node_counts(), ours_started=ours_started)
+def refuse_if_domain_in_use(node: SupervisorNode, *, own: set[str]) -> None:
+    """DomainInUseError if another graph's nodes are on the domain (``own``: this run's nodes there now)."""
+    found = graph_already_there(node.node_counts(), own=own)
     if found:
         domain = os.environ.get("ROS_DOMAIN_ID", "0")
         raise DomainInUseError(
@@ -278,7 +279,8 @@ class Run:
 
     def discovery_over(self) -> bool:
         """DomainInUseError on another graph's nodes; whether the discovery window (``DISCOVERY_S``) is over."""
-        refuse_if_domain_in_use(self.node, ours_started=True)
+        own = {SUPERVISOR_NODE, *(name for process in self.processes for name in process.spec.nodes)}
+        refuse_if_domain_in_use(self.node, own=own)
         return time.monotonic() >= self.discovery_end
 
     def check_heartbeats(self) -> None:
