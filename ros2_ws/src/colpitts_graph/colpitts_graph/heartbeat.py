@@ -15,9 +15,9 @@ import socket
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from colpitts_graph.node_support import steady_timer
 from colpitts_graph.topics import DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC
 
 HEARTBEAT_PERIOD_S = 0.1
@@ -34,7 +34,7 @@ class Heartbeat:
         self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
         self._name = node.get_fully_qualified_name()
         self._hardware_id = socket.gethostname()
-        node.create_timer(HEARTBEAT_PERIOD_S, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady_timer(node, HEARTBEAT_PERIOD_S, self.publish)
 
     def publish(self) -> None:
         """Publish the node's status now (the timer calls it; a node calls it when something changes)."""

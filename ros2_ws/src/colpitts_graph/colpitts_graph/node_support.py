@@ -97,6 +97,11 @@ def check_finite(
     raise NonFiniteError(node.get_name(), message)
 
 
+def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> None:
+    """A timer of ``node`` on the steady clock: it fires when the run's (sim) clock stands still, too."""
+    node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 PUBLISHER_CHECK_PERIOD_S = 0.1
 UNNAMED_GRACE_S = 1.0
 
@@ -115,7 +120,7 @@ class PublisherGuard:
     def __init__(self, node: Node, expected: dict[str, str]) -> None:
         self._node, self._expected = node, expected  # topic -> the name of the node that must be its publisher
         self._unnamed_since: dict[bytes, float] = {}  # endpoint GID -> when first seen without a node name
-        node.create_timer(PUBLISHER_CHECK_PERIOD_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady_timer(node, PUBLISHER_CHECK_PERIOD_S, self.check)
 
     def check(self) -> None:
         namespace, now = self._node.get_namespace(), time.monotonic()

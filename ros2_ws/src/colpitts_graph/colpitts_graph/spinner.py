@@ -47,6 +47,19 @@ from rclpy.node import Node
 SWEEP_BUDGET_S = 0.005
 
 
+_Take = tuple[object, type, bool, Callable[[object], None]]  # (handle, message type, raw, callback)
+
+
+def _take_all(takes: Sequence[_Take]) -> bool:
+    """Take every queued message of each subscription into its callback; whether any was taken."""
+    took = False
+    for handle, msg_type, raw, callback in takes:
+        while (taken := handle.take_message(msg_type, raw)) is not None:
+            callback(taken[0])
+            took = True
+    return took
+
+
 class Spinner:
     """Spin ``nodes``: subscriptions taken in bulk, everything else through a standard executor.
 
@@ -72,7 +85,7 @@ class Spinner:
             self._stack.enter_context(entity.handle)
         self._stack.enter_context(context.handle)
         # What the loop needs per subscription, looked up once.
-        self._takes = [(sub.handle, sub.msg_type, sub.raw, sub.callback) for sub in subscriptions]
+        self._takes: list[_Take] = [(sub.handle, sub.msg_type, sub.raw, sub.callback) for sub in subscriptions]
         self._sub_handles = [sub.handle for sub in subscriptions]
         self._service_handles = [service.handle for service in services]
         self._client_handles = [client.handle for client in clients]
@@ -109,19 +122,10 @@ class Spinner:
             wait_set.add_timer(handle)
         wait_set.wait(round(timeout_s * 1e9))
         other = bool(wait_set.get_ready_entities("service") or wait_set.get_ready_entities("client"))
-        took = False
-        for i, (handle, msg_type, raw, callback) in enumerate(self._takes):
-            if wait_set.is_ready("subscription", i):
-                while (taken := handle.take_message(msg_type, raw)) is not None:
-                    callback(taken[0])
-                    took = True
+        took = _take_all([take for i, take in enumerate(self._takes) if wait_set.is_ready("subscription", i)])
         sweep_until = time.perf_counter() + SWEEP_BUDGET_S
         while took and self._sweep and time.perf_counter() < sweep_until:
-            took = False
-            for handle, msg_type, raw, callback in self._takes:
-                while (taken := handle.take_message(msg_type, raw)) is not None:
-                    callback(taken[0])
-                    took = True
+            took = _take_all(self._takes)
         if self._paced:
             now = time.perf_counter()
             for node in self._paced:

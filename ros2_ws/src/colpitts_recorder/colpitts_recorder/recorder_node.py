@@ -36,7 +36,6 @@ from functools import partial
 from typing import Any
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -44,6 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
+from colpitts_graph.node_support import steady_timer
 from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
@@ -118,7 +118,7 @@ class Recorder(Node):
         # publishers until the recorder has everything: a publisher that exits takes unacked samples along.
         self.create_service(Trigger, "~/counts", self._on_counts)
         # A steady timer: the node clock is sim time and stops with the run.
-        self.create_timer(flush_period, self._on_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady_timer(self, flush_period, self._on_flush)
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         self._write(topic, data, info)
