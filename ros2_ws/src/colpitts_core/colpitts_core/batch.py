@@ -5,19 +5,27 @@ per scenario; each candidate's slave is then advanced with the same
 ``control_input`` and ``rk4_step`` as the reference path (compiled by numba),
 so the batch and reference paths are the same arithmetic. The TSS is
 accumulated on the fly in the order of ``cost.tss`` (trapezoid, eq. 14).
-Candidates are split over the cores with ``numba.prange``.
+
+The scenario's conditions (``colpitts_core.conditions``) are those of the
+reference path: the measurement noise, which does not depend on the gains
+either, is drawn once per scenario; the delayed inputs wait in a ring of
+d + 1 rows per candidate. ``ConditionsEvaluator`` evaluates a population under
+several scenarios (e.g. a robust objective's conditions) in one call, the
+(condition, block of candidates) pairs split over the cores with ``numba.prange``.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 import numba
 import numpy as np
 
+from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError
-from colpitts_core.scenario import Scenario
+from colpitts_core.scenario import InvalidScenarioError, Scenario
 from colpitts_core.stepper import rk4_step
 
 
@@ -33,44 +41,92 @@ def _master_trajectory(x0, n_steps, h, a, b, c, d, e):
 
 
 @numba.njit(parallel=True, cache=True)
-def _tss_kernel(k1, k3, master, slave_x0, enable_step, h, a, b, c, d, e, n_blocks):
-    # Candidates are the inner loop (structure of arrays), so that LLVM
-    # vectorises the step over candidates; blocks of candidates run on the cores.
+def _tss_kernel(
+    k1,
+    k3,
+    masters,
+    master_of,
+    noises,
+    noise_of,
+    slave_x0,
+    slave_params,
+    law_params,
+    delays,
+    enable_step,
+    final_step,
+    h,
+    n_blocks,
+):
+    # TSS (S, C) of candidates (k1, k3) under C conditions, and the part of it from final_step on (S, C);
+    # condition c has the master trajectory masters[master_of[c]], the noise noises[noise_of[c]] of steps
+    # enable_step.. (none if noise_of[c] < 0), the slave's initial state and parameters, the law's parameters
+    # (a, b, c, d, e) and its delay in steps.
+    # Candidates are the inner loop (structure of arrays), so that LLVM vectorises the step over candidates;
+    # (condition, block of candidates) tasks run on the cores.
     n_candidates = k1.shape[0]
-    n_steps = master.shape[0] - 1
-    out = np.empty(n_candidates)
-    for block in numba.prange(n_blocks):
+    n_conditions = delays.shape[0]
+    n_steps = masters.shape[1] - 1
+    out = np.empty((n_candidates, n_conditions))
+    out_final = np.empty((n_candidates, n_conditions))
+    for task in numba.prange(n_conditions * n_blocks):
+        cond = task // n_blocks
+        block = task % n_blocks
         lo = block * n_candidates // n_blocks
         hi = (block + 1) * n_candidates // n_blocks
         m = hi - lo
+        master = masters[master_of[cond]]
+        noisy = noise_of[cond] >= 0
+        a, b, d, e = law_params[cond, 0], law_params[cond, 1], law_params[cond, 3], law_params[cond, 4]
+        sa, sb, sc = slave_params[cond, 0], slave_params[cond, 1], slave_params[cond, 2]
+        sd, se = slave_params[cond, 3], slave_params[cond, 4]
+        ring_size = delays[cond] + 1
         gain1 = k1[lo:hi].copy()
         gain3 = k3[lo:hi].copy()
-        xs = np.full(m, slave_x0[0])
-        ys = np.full(m, slave_x0[1])
-        zs = np.full(m, slave_x0[2])
+        xs = np.full(m, slave_x0[cond, 0])
+        ys = np.full(m, slave_x0[cond, 1])
+        zs = np.full(m, slave_x0[cond, 2])
+        # Row i % ring_size holds the inputs computed i steps after the enable step, applied delay steps later.
+        # Zeros at first: the rows read before the first input arrives (k < enable_step + delay) give U = 0.
+        ring = np.zeros((ring_size, m))
         q_prev = np.empty(m)
         total = np.zeros(m)
+        # Summed on its own, not as a difference of totals: a converged error's tail is far below total's ulp.
+        final = np.zeros(m)
         for _ in range(enable_step):
             for j in range(m):
-                xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, a, b, c, d, e)
+                xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, sa, sb, sc, sd, se)
         # |e|^2 at the first controlled step starts the trapezoid sum.
         for j in range(m):
             e1, e2, e3 = master[enable_step, 0] - xs[j], master[enable_step, 1] - ys[j], master[enable_step, 2] - zs[j]
             q_prev[j] = e1 * e1 + e2 * e2 + e3 * e3
+        nxs, nys, nzs = 0.0, 0.0, 0.0
         for k in range(enable_step, n_steps):
+            i = k - enable_step
             xm, ym, zm = master[k, 0], master[k, 1], master[k, 2]
+            if noisy:
+                noise = noises[noise_of[cond], i]
+                xm, ym, zm = xm + noise[0], ym + noise[1], zm + noise[2]
+                nxs, nys, nzs = noise[3], noise[4], noise[5]
             xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
+            computed = ring[i % ring_size]
+            applied = ring[(i + 1) % ring_size]  # computed at step k - delay (the same row without delay)
+            in_final = k >= final_step
             for j in range(m):
-                u = control_input(xm, ym, zm, xs[j], ys[j], zs[j], gain1[j], gain3[j], a, b, d, e)
-                x, y, z = rk4_step(xs[j], ys[j], zs[j], u, h, a, b, c, d, e)
+                computed[j] = control_input(
+                    xm, ym, zm, xs[j] + nxs, ys[j] + nys, zs[j] + nzs, gain1[j], gain3[j], a, b, d, e
+                )
+                x, y, z = rk4_step(xs[j], ys[j], zs[j], applied[j], h, sa, sb, sc, sd, se)
                 xs[j], ys[j], zs[j] = x, y, z
                 e1, e2, e3 = xn - x, yn - y, zn - z
                 q = e1 * e1 + e2 * e2 + e3 * e3
                 total[j] += q_prev[j] + q
+                if in_final:
+                    final[j] += q_prev[j] + q
                 q_prev[j] = q
         for j in range(m):
-            out[lo + j] = 0.5 * h * total[j]
-    return out
+            out[lo + j, cond] = 0.5 * h * total[j]
+            out_final[lo + j, cond] = 0.5 * h * final[j]
+    return out, out_final
 
 
 def check_population(gains: np.ndarray, *, b: float) -> np.ndarray:
@@ -107,15 +163,121 @@ def available_memory_bytes() -> int:
     return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
-def check_memory_for_master(scenario: Scenario) -> None:
-    """InsufficientMemoryError if the master trajectory, (N+1, 3) floats, would not fit in memory."""
-    needed = (scenario.n_steps + 1) * 3 * 8
+def check_memory(scenario: Scenario, *, masters: int = 1, noises: int = 0) -> None:
+    """InsufficientMemoryError if the arrays of a scenario's length that an evaluator keeps would not fit in memory.
+
+    ``masters`` master trajectories of shape (N+1, 3) and ``noises`` measurement noises of shape (N - k_on, 6), floats.
+    """
+    needed = 8 * (masters * (scenario.n_steps + 1) * 3 + noises * (scenario.n_steps - scenario.enable_step) * 6)
     available = available_memory_bytes()
     if needed > available:
+        what = "master trajectory needs"
+        if (masters, noises) != (1, 0):
+            what = f"{masters} master trajectories and {noises} noise arrays need"
         raise InsufficientMemoryError(
             f"dt = {scenario.dt!r} s over t_final = {scenario.t_final!r} s is {scenario.n_steps:.3g} steps, whose "
-            f"master trajectory needs {needed / 2**30:,.1f} GiB; this machine has {available / 2**30:,.1f} GiB "
+            f"{what} {needed / 2**30:,.1f} GiB; this machine has {available / 2**30:,.1f} GiB "
             "available: use a larger dt or a shorter t_final"
+        )
+
+
+def _noise_key(scenario: Scenario) -> tuple[int, float] | None:
+    """What a scenario's measurement noise depends on, (seed, sigma); None without noise."""
+    conditions = scenario.conditions
+    return (conditions.noise_seed, conditions.noise_std) if conditions.noise_std > 0.0 else None
+
+
+class ConditionsEvaluator:
+    """TSS of populations of gains under several scenarios in one call, e.g. one scenario under C conditions.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario, length C >= 1
+        They must share ``dt``, ``n_steps`` and ``enable_step``; they may differ in anything else (initial states,
+        parameters, conditions). Each distinct master trajectory and each distinct measurement noise is computed
+        once, here.
+
+    Notes
+    -----
+    ``evaluator(gains)`` maps gains of shape (S, 2), columns (k1, k3) with k2 = 0, to TSS values of shape (S, C):
+    entry (s, c) is the TSS of candidate s under ``scenarios[c]``, the same arithmetic as
+    ``simulate(scenarios[c], gains).tss``. A candidate whose loop diverges gets a non-finite TSS, as in one
+    scenario. ``nfev`` counts simulated runs, candidates times scenarios.
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario]) -> None:
+        self.scenarios = tuple(scenarios)
+        if not self.scenarios:
+            raise ValueError("at least one scenario is needed")
+        first = self.scenarios[0]
+        for c, scenario in enumerate(self.scenarios):
+            shared = (scenario.dt, scenario.n_steps, scenario.enable_step)
+            if shared != (first.dt, first.n_steps, first.enable_step):
+                raise InvalidScenarioError(
+                    f"scenario {c} has (dt, n_steps, enable_step) = {shared}, scenario 0 has "
+                    f"{(first.dt, first.n_steps, first.enable_step)}: one call needs them shared"
+                )
+        # What the candidates share is computed once per distinct key: it does not depend on the gains.
+        master_keys = [(s.params, s.master_x0) for s in self.scenarios]
+        noise_keys = [_noise_key(s) for s in self.scenarios]
+        distinct_masters = list(dict.fromkeys(master_keys))
+        distinct_noises = list(dict.fromkeys(key for key in noise_keys if key is not None))
+        check_memory(first, masters=len(distinct_masters), noises=len(distinct_noises))
+        n, k_on = first.n_steps, first.enable_step
+        self._masters = np.stack(
+            [_master_trajectory(np.asarray(x0, dtype=float), n, first.dt, *p.as_tuple()) for p, x0 in distinct_masters]
+        )
+        self._noises = np.empty((len(distinct_noises), n - k_on, 6))
+        for i, (seed, std) in enumerate(distinct_noises):
+            self._noises[i] = measurement_noise(seed=seed, std=std, first_step=k_on, n_steps=n - k_on)
+        self._master_of = np.array([distinct_masters.index(key) for key in master_keys])
+        self._noise_of = np.array([-1 if key is None else distinct_noises.index(key) for key in noise_keys])
+        self._slave_x0 = np.array([s.slave_x0 for s in self.scenarios], dtype=float)
+        self._slave_params = np.array([s.slave_params.as_tuple() for s in self.scenarios])
+        self._law_params = np.array([s.params.as_tuple() for s in self.scenarios])
+        self._delays = np.array([s.conditions.delay_steps for s in self.scenarios])
+        self.nfev = 0
+
+    def __call__(self, gains: np.ndarray) -> np.ndarray:
+        """TSS (S, C) of each candidate of ``gains`` (S, 2) under each scenario."""
+        return self._run(gains, final_step=self.scenarios[0].n_steps)[0]
+
+    def tss_and_final_rms(self, gains: np.ndarray, *, window_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """TSS (S, C) and the RMS error over the run's last ``window_steps`` steps (S, C), in one call.
+
+        The RMS error is sqrt(TSS over [t_N - w h, t_N] / (w h)) for w = ``window_steps``, 1 <= w <= N - k_on: how
+        well the run ends synchronised.
+        """
+        n, k_on = self.scenarios[0].n_steps, self.scenarios[0].enable_step
+        if isinstance(window_steps, bool) or not isinstance(window_steps, int) or not 1 <= window_steps <= n - k_on:
+            raise ValueError(
+                f"window_steps = {window_steps!r} must be an integer in [1, {n - k_on}], the controlled steps"
+            )
+        tss, final = self._run(gains, final_step=n - window_steps)
+        return tss, np.sqrt(final / (window_steps * self.scenarios[0].dt))
+
+    def _run(self, gains: np.ndarray, *, final_step: int) -> tuple[np.ndarray, np.ndarray]:
+        # k1 < b for the smallest nominal b is k1 < b for every scenario.
+        population = check_population(gains, b=min(s.params.b for s in self.scenarios))
+        n_candidates, n_conditions = population.shape[0], len(self.scenarios)
+        self.nfev += n_candidates * n_conditions
+        # Enough (condition, block) tasks for every core, blocks as large as that allows (vectorised candidates).
+        n_blocks = max(1, min(n_candidates, -(-numba.get_num_threads() // n_conditions)))
+        return _tss_kernel(
+            population[:, 0].copy(),
+            population[:, 1].copy(),
+            self._masters,
+            self._master_of,
+            self._noises,
+            self._noise_of,
+            self._slave_x0,
+            self._slave_params,
+            self._law_params,
+            self._delays,
+            self.scenarios[0].enable_step,
+            final_step,
+            self.scenarios[0].dt,
+            n_blocks,
         )
 
 
@@ -125,7 +287,7 @@ class BatchEvaluator:
     Parameters
     ----------
     scenario : Scenario
-        The sampled-data scenario; its master trajectory is computed once here.
+        The sampled-data scenario, with its conditions; its master trajectory is computed once here.
 
     Notes
     -----
@@ -135,30 +297,21 @@ class BatchEvaluator:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        self._params = scenario.params.as_tuple()
-        check_memory_for_master(scenario)
-        self.master = _master_trajectory(
-            np.asarray(scenario.master_x0, dtype=float), scenario.n_steps, scenario.dt, *self._params
-        )
-        self.master.setflags(write=False)
-        self._slave_x0 = np.asarray(scenario.slave_x0, dtype=float)
-        self.nfev = 0
+        self._evaluator = ConditionsEvaluator([scenario])
+
+    @property
+    def nfev(self) -> int:
+        return self._evaluator.nfev
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:
-        population = check_population(gains, b=self.scenario.params.b)
-        self.nfev += population.shape[0]
-        return _tss_kernel(
-            population[:, 0].copy(),
-            population[:, 1].copy(),
-            self.master,
-            self._slave_x0,
-            self.scenario.enable_step,
-            self.scenario.dt,
-            *self._params,
-            min(numba.get_num_threads(), population.shape[0]),
-        )
+        return self._evaluator(gains)[:, 0]
 
 
 def evaluate_tss(gains: np.ndarray, scenario: Scenario | None = None) -> np.ndarray:
     """TSS (S,) of each row (k1, k3) of ``gains`` (S, 2) under ``scenario`` (default: the paper's, t_on = 0)."""
     return BatchEvaluator(scenario or Scenario())(gains)
+
+
+def evaluate_conditions(gains: np.ndarray, scenarios: Sequence[Scenario]) -> np.ndarray:
+    """TSS (S, C) of each row (k1, k3) of ``gains`` (S, 2) under each of the C ``scenarios``, in one call."""
+    return ConditionsEvaluator(scenarios)(gains)

@@ -1,10 +1,11 @@
-"""What is simulated: step size, horizon, controller schedule, initial states."""
+"""What is simulated: step size, horizon, controller schedule, initial states, the loop's conditions."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS, SLAVE_X0, ColpittsParams
 
 
@@ -32,7 +33,9 @@ class Scenario:
 
     Step k is at t_k = k * dt, k = 0..n_steps. The controller is active from
     ``enable_step`` on (U = 0 before it): 0 for tuning, 20 s / dt for the
-    figure-5 scenario.
+    figure-5 scenario. ``params`` are the master's, which the law uses too (the
+    nominal parameters); ``conditions`` are the loop's delay, slave mismatch and
+    measurement noise (``colpitts_core.conditions``; default: the ideal loop).
     """
 
     dt: float = 1e-3
@@ -41,6 +44,7 @@ class Scenario:
     master_x0: tuple[float, float, float] = MASTER_X0
     slave_x0: tuple[float, float, float] = SLAVE_X0
     params: ColpittsParams = PAPER_PARAMS
+    conditions: Conditions = IDEAL
 
     def __post_init__(self) -> None:
         dt = _finite("dt", self.dt)
@@ -61,6 +65,13 @@ class Scenario:
             object.__setattr__(self, name, state)
         for name, value in (("dt", dt), ("t_final", t_final), ("enable_at", enable_at)):
             object.__setattr__(self, name, value)
+        if not isinstance(self.conditions, Conditions):
+            raise InvalidScenarioError(f"conditions must be Conditions, got {type(self.conditions).__name__}")
+        if not self.conditions.delay_steps < self.n_steps:
+            raise InvalidScenarioError(
+                f"delay_steps = {self.conditions.delay_steps} must be < n_steps = {self.n_steps}: "
+                "the delay is longer than the run"
+            )
 
     @property
     def n_steps(self) -> int:
@@ -71,6 +82,12 @@ class Scenario:
     def enable_step(self) -> int:
         """First step k at which the controller is active."""
         return whole_steps("enable_at", self.enable_at, self.dt)
+
+    @property
+    def slave_params(self) -> ColpittsParams:
+        """The parameters the slave is advanced with: its own (``conditions.slave_params``) or the master's."""
+        own = self.conditions.slave_params
+        return self.params if own is None else own
 
     @classmethod
     def from_steps(cls, *, dt: float, n_steps: int, enable_step: int, **kwargs: object) -> Scenario:

@@ -4,14 +4,21 @@ At step k (t_k = k h): U_k from the master and slave states at t_k (zero before
 the enable step), held over [t_k, t_{k+1}]; each oscillator advanced by one
 RK4 step. Straightforward Python, one candidate at a time: the reference the
 batch evaluator is checked against, and the offline twin of a node run.
+
+Under the scenario's conditions (``colpitts_core.conditions``) the law sees the
+measured states M~_j = M_j + noise[j, :3], S~_j = S_j + noise[j, 3:] (nothing is
+added without noise), U_k = law(M~_{k-d}, S~_{k-d}) once k - d >= k_on with the
+nominal parameters, and the slave is advanced with its own parameters.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
+from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
@@ -42,11 +49,18 @@ class Trajectory:
 
 
 def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
-    """Run the sampled-data scheme for one set of gains (the reference path)."""
+    """Run the sampled-data scheme for one set of gains under the scenario's conditions (the reference path)."""
     if gains.b != scenario.params.b:
         raise ValueError(f"gains were checked against b = {gains.b}, the scenario has b = {scenario.params.b}")
     a, b, c, d, e = scenario.params.as_tuple()
-    n, h, k_on = scenario.n_steps, scenario.dt, scenario.enable_step
+    slave_params = scenario.slave_params.as_tuple()
+    conditions = scenario.conditions
+    n, h, k_on, delay = scenario.n_steps, scenario.dt, scenario.enable_step, conditions.delay_steps
+    noise = None
+    if conditions.noise_std > 0.0:
+        noise = measurement_noise(
+            seed=conditions.noise_seed, std=conditions.noise_std, first_step=0, n_steps=n
+        ).tolist()  # rows of builtin floats: the arithmetic below stays on floats
     master = np.empty((n + 1, 3))
     slave = np.empty((n + 1, 3))
     u = np.zeros(n)
@@ -54,11 +68,15 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     slave[0] = scenario.slave_x0
     xm, ym, zm = scenario.master_x0
     xs, ys, zs = scenario.slave_x0
+    # The measured states of steps k - d .. k: measured[0] is the one the law sees at step k once k >= d.
+    measured = deque(maxlen=delay + 1)
     for k in range(n):
-        if k >= k_on:
-            u[k] = control_input(xm, ym, zm, xs, ys, zs, gains.k1, gains.k3, a, b, d, e)
+        states = (xm, ym, zm, xs, ys, zs)
+        measured.append(states if noise is None else tuple(s + w for s, w in zip(states, noise[k])))
+        if k - delay >= k_on:
+            u[k] = control_input(*measured[0], gains.k1, gains.k3, a, b, d, e)
         xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, a, b, c, d, e)
-        xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, a, b, c, d, e)
+        xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, *slave_params)
         master[k + 1] = xm, ym, zm
         slave[k + 1] = xs, ys, zs
     return Trajectory(scenario=scenario, gains=gains, t=np.arange(n + 1) * h, master=master, slave=slave, u=u)
