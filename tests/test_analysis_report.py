@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ import pytest
 from colpitts_analysis.bag import BagError, open_bag
 from colpitts_analysis.cli import main
 from colpitts_analysis.commands import export, info, report
-from colpitts_analysis.run import extract_run
+from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
@@ -191,3 +192,21 @@ def test_report_flags_a_bag_with_repeated_steps_or_states_the_scheme_does_not_gi
 
 def test_report_of_an_honest_bag_is_trusted(bag_dir):
     assert report(open_bag(bag_dir))["not_trustworthy"] is None
+
+
+def test_a_bag_of_a_namespaced_graph_reports_as_the_root_one(tmp_path, trajectory):
+    path = tmp_path / "lab"
+    write_trajectory_bag(path, trajectory, namespace="/lab/run_1")
+    bag = open_bag(path)
+    assert "/lab/run_1/master/state" in bag.topics and "/lab/run_1/clock" in bag.topics
+    assert graph_namespace(bag) == "/lab/run_1"
+    result = report(bag)
+    assert result["tss_after_enable"] == pytest.approx(trajectory.tss, rel=1e-12)
+    assert result["offline"]["max_state_difference"] == 0.0 and result["not_trustworthy"] is None
+    assert info(bag)["run"] is not None
+
+
+def test_a_bag_with_the_graphs_of_two_namespaces_is_refused():
+    two = SimpleNamespace(path="two", topics={"/a/master/state": None, "/b/master/state": None})
+    with pytest.raises(BagError, match=r"several namespaces \(/a, /b\)"):
+        graph_namespace(two)

@@ -23,7 +23,7 @@ from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from colpitts_graph.topics import CLOCK_QOS, CONTROL_TOPIC, RECORDER_NODE, RING_QOS
+from colpitts_graph.topics import CLOCK_QOS, RECORDER_NODE, RING_QOS
 from colpitts_msgs.msg import ControlInput, OscillatorState
 from colpitts_recorder.message_definitions import full_text
 from colpitts_recorder.metadata import read_metadata
@@ -32,6 +32,7 @@ from colpitts_recorder.recover import Salvage, recover, salvage_records
 pytestmark = pytest.mark.ros
 
 N = 400  # steps; 4 messages each
+CONTROL_TOPIC = "/controller/u"
 TOPICS = ("/clock", "/master/state", "/slave/state", CONTROL_TOPIC)
 
 

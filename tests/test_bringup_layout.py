@@ -8,8 +8,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from colpitts_bringup.launcher import NODE_PACKAGES, RunConfig, graph_already_there, node_parameters, node_specs
+from colpitts_bringup.launcher import (
+    NODE_PACKAGES,
+    RunConfig,
+    graph_already_there,
+    node_parameters,
+    node_specs,
+    write_parameter_files,
+)
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
 from colpitts_graph.container import ComponentError, load_node_class, main
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
@@ -19,11 +27,11 @@ RING = ("colpitts_master", "colpitts_slave", "backstepping_controller")
 
 def test_composed_is_one_container_of_the_three_node_classes_and_separate_one_process_each(tmp_path):
     params = tmp_path / "p.yaml"
-    composed = node_specs(RunConfig(layout="composed"), params_file=params)
+    composed = node_specs(RunConfig(layout="composed"), params_files=[params])
     assert [(s.name, s.module, s.nodes) for s in composed] == [("colpitts_container", "colpitts_graph.container", RING)]
     components = composed[0].args[: composed[0].args.index("--ros-args")]
     assert [load_node_class(c).__name__ for c in components] == ["MasterNode", "SlaveNode", "ControllerNode"]
-    separate = node_specs(RunConfig(layout="separate", record_dir=str(tmp_path / "bag")), params_file=params)
+    separate = node_specs(RunConfig(layout="separate", record_dir=str(tmp_path / "bag")), params_files=[params])
     assert [(s.module, s.nodes) for s in separate] == [
         *((NODE_PACKAGES[n][0], (n,)) for n in RING),
         ("colpitts_recorder", ("colpitts_recorder",)),
@@ -131,6 +139,44 @@ def test_the_shipped_params_file_and_wildcards_are_accepted(tmp_path):
     wildcard = tmp_path / "all.yaml"
     wildcard.write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n")
     RunConfig(params_file=str(wildcard))
+
+
+def test_a_namespaced_run_puts_every_process_its_parameters_and_the_users_in_the_namespace(tmp_path):
+    user = tmp_path / "gains.yaml"
+    user.write_text(
+        "backstepping_controller:\n  ros__parameters:\n    k3: 2.0\n"
+        "/colpitts_slave:\n  ros__parameters:\n    rate_hz: 500.0\n"
+        "/**:\n  ros__parameters:\n    use_sim_time: false\n"
+    )
+    config = RunConfig(namespace="run_a", params_file=str(user), record_dir=str(tmp_path / "bag"), layout="separate")
+    assert config.namespace == "/run_a"
+    ours, theirs = write_parameter_files(config, log_dir=tmp_path)
+    assert set(yaml.safe_load(ours.read_text())) == {f"/run_a/{node}" for node in RING}
+    assert yaml.safe_load(theirs.read_text()) == {
+        "/run_a/backstepping_controller": {"ros__parameters": {"k3": 2.0}},
+        "/run_a/colpitts_slave": {"ros__parameters": {"rate_hz": 500.0}},
+        "/**": {"ros__parameters": {"use_sim_time": False}},
+    }
+    in_namespace = ("-r", "__ns:=/run_a", "-r", "/clock:=/run_a/clock")
+    for spec in node_specs(config, params_files=[ours, theirs]):
+        start = spec.args.index("--ros-args")
+        assert spec.args[start + 1 : start + 5] == in_namespace, spec
+    root = node_specs(RunConfig(record_dir=str(tmp_path / "bag2")), params_files=[ours])
+    assert not any("__ns:=" in arg for spec in root for arg in spec.args)
+
+
+@pytest.mark.parametrize(("namespace", "message"), [("run a", "is not a ROS namespace"), ("/a//b", "namespace")])
+def test_a_bad_namespace_is_refused(namespace, message):
+    with pytest.raises(ValueError, match=message):
+        RunConfig(namespace=namespace)
+
+
+def test_a_params_file_for_another_namespace_is_refused(tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("/run_b/backstepping_controller:\n  ros__parameters:\n    k3: 2.0\n")
+    with pytest.raises(ValueError, match=re.escape("(/run_a/colpitts_master, /run_a/colpitts_slave")):
+        RunConfig(namespace="/run_a", params_file=str(path))
+    RunConfig(namespace="/run_b", params_file=str(path))
 
 
 def test_another_graph_is_told_from_this_runs_own_nodes_by_count():

@@ -1,19 +1,23 @@
 """Nothing foreign gets into a run: a second publisher on a ring topic ends it naming the intruder; a second graph
 on the same domain is refused before it starts, and the first runs on undisturbed; ``play`` onto a live graph is
-refused, and forced it ends the run instead of mixing into it."""
+refused, and forced it ends the run instead of mixing into it; graphs in different namespaces share a domain."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import rclpy
 from node_processes import alive, start_long_run
 from rclpy.node import Node
 
+from colpitts_analysis.bag import open_bag
+from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -55,7 +59,7 @@ def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, la
         rclpy.shutdown()
     err = log.read_text()
     assert launcher.returncode == 1, err[-2000:]
-    assert f"[{victim}]: a foreign publisher on {topic}: node /intruder" in err
+    assert f"[{victim}]: a foreign publisher on /{topic}: node /intruder" in err
     assert "Traceback" not in err
     assert launcher.stdout.read() == ""  # no summary of a run that is not the ring's
     assert not any(alive(pid) for pid in children)
@@ -119,3 +123,50 @@ def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
     assert launcher.returncode == 1 and "a foreign publisher on /master/state: node /colpitts_player" in err
     assert launcher.stdout.read() == ""
     assert not any(alive(pid) for pid in children)
+
+
+def test_two_graphs_in_different_namespaces_share_the_domain_and_each_equals_offline(tmp_path):
+    """One composed with the user's gains (keyed by plain node name), one separate and recording: side by side on
+    one domain, neither hears the other; the bag's topics are the namespace's and its run is found there."""
+    gains = tmp_path / "gains.yaml"
+    gains.write_text("backstepping_controller:\n  ros__parameters:\n    k1: 0.1\n    k3: 3.0\n")
+    common = ("--rate", "100", "--duration", "6", "--enable-at", "2", "--rtf", "0", "--json")
+    bag = tmp_path / "bag_b"
+    runs = {
+        "/run_a": ("--namespace", "run_a", "--layout", "composed", "--params", str(gains)),
+        "/run_b": ("--namespace", "/run_b", "--layout", "separate", "--record", str(bag)),
+    }
+    launchers = {
+        namespace: subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "colpitts_bringup",
+                *common,
+                *args,
+                "--save-states",
+                str(tmp_path / f"{namespace[1:]}.npz"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for namespace, args in runs.items()
+    }
+    outputs = {namespace: launcher.communicate(timeout=180) for namespace, launcher in launchers.items()}
+    scenario = Scenario(dt=0.01, t_final=6.0, enable_at=2.0)
+    expected = {"/run_a": Gains(k1=0.1, k3=3.0), "/run_b": Gains(k1=1.4077e-07, k3=2.4982)}
+    for namespace, (out, err) in outputs.items():
+        assert launchers[namespace].returncode == 0, err[-3000:]
+        summary = json.loads(out)
+        offline = simulate(scenario, expected[namespace])
+        states = np.load(tmp_path / f"{namespace[1:]}.npz")
+        assert summary["namespace"] == namespace and summary["gains"][0]["k3"] == expected[namespace].k3
+        assert np.max(np.abs(states["slave"] - offline.slave) / np.maximum(1.0, np.abs(offline.slave))) <= 1e-9
+        assert summary["tss_after_enable"] == pytest.approx(offline.tss, rel=1e-9)
+        assert "foreign" not in err and "ignored" not in err
+    recorded = open_bag(bag)
+    assert {"/run_b/master/state", "/run_b/slave/state", "/run_b/controller/u", "/run_b/clock"} <= set(recorded.topics)
+    assert graph_namespace(recorded) == "/run_b"
+    run = extract_run(recorded)
+    assert run.n_steps == 600 and run.enable_step == 200

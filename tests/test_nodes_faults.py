@@ -48,7 +48,7 @@ def test_a_non_finite_input_to_the_slave_names_the_topic_and_its_publisher(conte
         feeder.destroy_node()
         slave.destroy_node()
     assert str(raised.value).startswith(
-        "non-finite control input received on /controller/u from backstepping_controller at step 0"
+        "non-finite control input received on /controller/u from /backstepping_controller at step 0"
     )
     assert raised.value.node_name == "colpitts_slave"
 
@@ -56,8 +56,8 @@ def test_a_non_finite_input_to_the_slave_names_the_topic_and_its_publisher(conte
 @pytest.mark.parametrize(
     ("master_x", "slave_x", "blamed"),
     [
-        (math.nan, 1.0, "non-finite master state received on /master/state from colpitts_master at step 0"),
-        (1.0, math.inf, "non-finite slave state received on /slave/state from colpitts_slave at step 0"),
+        (math.nan, 1.0, "non-finite master state received on /master/state from /colpitts_master at step 0"),
+        (1.0, math.inf, "non-finite slave state received on /slave/state from /colpitts_slave at step 0"),
     ],
 )
 def test_a_non_finite_state_to_the_controller_names_its_source(context, master_x, slave_x, blamed):

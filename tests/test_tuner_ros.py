@@ -132,3 +132,21 @@ def test_the_ros2_run_executable_runs_the_node():
     done = subprocess.run([executable, *args], capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stderr.split("result: ", 1)[1].splitlines()[0])["algorithm"] == "pso"
+
+
+@pytest.fixture(scope="module")
+def namespaced_controller(client: Node) -> Iterator[str]:
+    command = [sys.executable, "-m", "backstepping_controller", "--ros-args", "-r", "__ns:=/lab_a"]
+    yield from _node(client, command, f"/lab_a/{CONTROLLER_NODE}")
+
+
+def test_push_and_the_param_command_reach_a_controller_in_a_namespace(client, namespaced_controller):
+    done = run("-m", "sso_tuner", "tune", *SHORT, "--json", "--push", "--target", "lab_a/" + CONTROLLER_NODE)
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout)
+    assert record["push"]["target"] == namespaced_controller and record["push"]["ok"] is True
+    assert gains(client, namespaced_controller) == {"k1": record["k1"], "k2": 0.0, "k3": record["k3"]}
+    shown = run("-m", "colpitts_bringup.param", "get", namespaced_controller, "k3", "--timeout", str(TIMEOUT_S))
+    assert (shown.returncode, shown.stdout) == (0, f"Double value is: {record['k3']}\n")
+    assert run("-m", "colpitts_bringup.param", "set", namespaced_controller, "k3", "2.5").returncode == 0
+    assert gains(client, namespaced_controller)["k3"] == 2.5

@@ -18,7 +18,7 @@ import numpy as np
 from colpitts_analysis import metrics
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_analysis.figures import write_figures
-from colpitts_analysis.run import Run, extract_run, gain_events
+from colpitts_analysis.run import Run, extract_run, gain_events, graph_topic
 from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
 
 
@@ -48,7 +48,8 @@ def info(bag: Bag) -> dict[str, Any]:
         for t in bag.topics.values()
     ]
     run = None
-    if all(bag.topics.get(t) and bag.topics[t].count for t in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC)):
+    state_topics = (graph_topic(bag, MASTER_STATE_TOPIC), graph_topic(bag, SLAVE_STATE_TOPIC))
+    if all(bag.topics.get(t) and bag.topics[t].count for t in state_topics):
         run = extract_run(bag)
     return {
         "bag": str(bag.path),

@@ -20,9 +20,9 @@ from colpitts_graph.topics import (
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENTS_TOPIC,
     SLAVE_STATE_TOPIC,
+    absolute_name,
 )
 
-CONTROLLER_NAME = f"/{CONTROLLER_NODE}"
 # rcl_interfaces/msg/ParameterType: which field of ParameterValue holds the value.
 _VALUE_FIELDS = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value"}
 
@@ -98,13 +98,35 @@ def _parameter_events(raw_log_time: int, event: Any, node: str) -> list[GainEven
     return events
 
 
-def gain_events(bag: Bag, node: str = CONTROLLER_NAME) -> list[GainEvent]:
-    """Parameters of ``node`` declared (``new``) or set (``changed``) during the run, in log-time order."""
+def graph_namespace(bag: Bag) -> str:
+    """The ROS namespace the bag's graph ran in (``/`` for the root): where its master state topic is.
+
+    Raises
+    ------
+    BagError
+        If the bag holds the master states of graphs in several namespaces.
+    """
+    suffix = "/" + MASTER_STATE_TOPIC
+    found = sorted(topic[: -len(suffix)] or "/" for topic in bag.topics if topic.endswith(suffix))
+    if len(found) > 1:
+        raise BagError(f"{bag.path}: holds the graphs of several namespaces ({', '.join(found)}); one per bag")
+    return found[0] if found else "/"
+
+
+def graph_topic(bag: Bag, name: str) -> str:
+    """The bag's name of the graph topic ``name`` (a ``colpitts_graph.topics`` constant)."""
+    return absolute_name(name, graph_namespace(bag))
+
+
+def gain_events(bag: Bag) -> list[GainEvent]:
+    """Parameters of the bag's controller declared (``new``) or set (``changed``) during the run, in log-time
+    order."""
     if not _has_messages(bag, PARAMETER_EVENTS_TOPIC):
         return []
+    controller = graph_topic(bag, CONTROLLER_NODE)
     events = []
     for raw, event in bag.decoded(PARAMETER_EVENTS_TOPIC):
-        events += _parameter_events(raw.log_time_ns, event, node)
+        events += _parameter_events(raw.log_time_ns, event, controller)
     return events
 
 
@@ -114,28 +136,31 @@ def _has_messages(bag: Bag, topic: str) -> bool:
 
 def extract_run(bag: Bag) -> Run:
     """The run of ``bag`` (one pass over the file); ``BagError`` if it has no usable master and slave states."""
-    bag.require_type(MASTER_STATE_TOPIC, OSCILLATOR_STATE_TYPE)
-    bag.require_type(SLAVE_STATE_TOPIC, OSCILLATOR_STATE_TYPE)
+    master_topic, slave_topic, control_topic, controller = (
+        graph_topic(bag, name) for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, CONTROLLER_NODE)
+    )
+    bag.require_type(master_topic, OSCILLATOR_STATE_TYPE)
+    bag.require_type(slave_topic, OSCILLATOR_STATE_TYPE)
     notes = []
-    topics = [MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC]
-    if _has_messages(bag, CONTROL_TOPIC):
-        bag.require_type(CONTROL_TOPIC, CONTROL_INPUT_TYPE)
-        topics.append(CONTROL_TOPIC)
+    topics = [master_topic, slave_topic]
+    if _has_messages(bag, control_topic):
+        bag.require_type(control_topic, CONTROL_INPUT_TYPE)
+        topics.append(control_topic)
     else:
-        notes.append(f"no {CONTROL_TOPIC} messages: the controller's schedule is unknown")
+        notes.append(f"no {control_topic} messages: the controller's schedule is unknown")
     if _has_messages(bag, PARAMETER_EVENTS_TOPIC):
         topics.append(PARAMETER_EVENTS_TOPIC)
-    states: dict[str, dict[int, tuple[float, float, float, float]]] = {MASTER_STATE_TOPIC: {}, SLAVE_STATE_TOPIC: {}}
+    states: dict[str, dict[int, tuple[float, float, float, float]]] = {master_topic: {}, slave_topic: {}}
     control: list[tuple[int, float, bool, float, float, float]] = []
     events: list[GainEvent] = []
     duplicates: dict[str, int] = {}
     control_seen: set[int] = set()
     for raw, m in bag.decoded(topics):
         if raw.topic == PARAMETER_EVENTS_TOPIC:
-            events += _parameter_events(raw.log_time_ns, m, CONTROLLER_NAME)
+            events += _parameter_events(raw.log_time_ns, m, controller)
             continue
         step = int(m.step)
-        if raw.topic == CONTROL_TOPIC:
+        if raw.topic == control_topic:
             if step in control_seen:
                 duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
             control_seen.add(step)
@@ -144,7 +169,7 @@ def extract_run(bag: Bag) -> Run:
             if step in states[raw.topic]:
                 duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
             states[raw.topic][step] = (m.t, m.x, m.y, m.z)
-    master, slave = states[MASTER_STATE_TOPIC], states[SLAVE_STATE_TOPIC]
+    master, slave = states[master_topic], states[slave_topic]
     common = sorted(set(master) & set(slave))
     if len(common) < 2:
         raise BagError(f"{bag.path}: fewer than 2 steps with both master and slave states")

@@ -17,7 +17,6 @@ from rosgraph_msgs.msg import Clock
 from colpitts_core.simulate import Trajectory
 from colpitts_graph.topics import (
     CLOCK_QOS,
-    CLOCK_TOPIC,
     CLOCK_TYPE,
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
@@ -25,6 +24,8 @@ from colpitts_graph.topics import (
     OSCILLATOR_STATE_TYPE,
     RING_QOS,
     SLAVE_STATE_TOPIC,
+    absolute_name,
+    clock_topic,
 )
 from colpitts_msgs.msg import ControlInput, OscillatorState
 from colpitts_recorder.bag_writer import BagWriter, WriterOptions
@@ -46,30 +47,36 @@ def write_trajectory_bag(
     options: WriterOptions | None = None,
     last_step: int | None = None,
     repeat_steps: Sequence[int] = (),
+    namespace: str = "/",
 ) -> BagMetadata:
     """Write steps 0..``last_step`` (default all) of ``trajectory`` as a bag; return its metadata.
 
-    The states of ``repeat_steps`` are written twice, as a second publisher on the ring topics would have.
+    The states of ``repeat_steps`` are written twice, as a second publisher on the ring topics would have. The
+    topics are those of a graph run in ``namespace``.
     """
     scenario, gains = trajectory.scenario, trajectory.gains
     n = scenario.n_steps if last_step is None else last_step
+    clock = clock_topic(namespace)
+    master_topic, slave_topic, control_topic = (
+        absolute_name(name, namespace) for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC)
+    )
     topics = {
-        CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
-        MASTER_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
-        SLAVE_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
-        CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
+        clock: (CLOCK_TYPE, CLOCK_QOS),
+        master_topic: (OSCILLATOR_STATE_TYPE, RING_QOS),
+        slave_topic: (OSCILLATOR_STATE_TYPE, RING_QOS),
+        control_topic: (CONTROL_INPUT_TYPE, RING_QOS),
     }
     with BagWriter(bag_dir, options) as writer:
         for topic, (type_name, qos) in topics.items():
             writer.add_topic(topic, message_definition(type_name), offered_qos_profiles=[qos_dict(qos)])
         for k in range(n + 1):
             t_ns = round(k * scenario.dt * _NS)
-            clock = Clock()
-            _stamp(clock, t_ns)
-            writer.write(CLOCK_TOPIC, serialize_message(clock), log_time_ns=t_ns, publish_time_ns=t_ns)
+            tick = Clock()
+            _stamp(tick, t_ns)
+            writer.write(clock, serialize_message(tick), log_time_ns=t_ns, publish_time_ns=t_ns)
             for topic, states, frame in (
-                (MASTER_STATE_TOPIC, trajectory.master, "master"),
-                (SLAVE_STATE_TOPIC, trajectory.slave, "slave"),
+                (master_topic, trajectory.master, "master"),
+                (slave_topic, trajectory.slave, "slave"),
             ):
                 msg = OscillatorState(step=k, t=k * scenario.dt, x=states[k, 0], y=states[k, 1], z=states[k, 2])
                 msg.header.frame_id = frame
@@ -88,5 +95,5 @@ def write_trajectory_bag(
                 )
                 control.header.frame_id = "controller"
                 _stamp(control, t_ns)
-                writer.write(CONTROL_TOPIC, serialize_message(control), log_time_ns=t_ns, publish_time_ns=t_ns)
+                writer.write(control_topic, serialize_message(control), log_time_ns=t_ns, publish_time_ns=t_ns)
     return writer.metadata

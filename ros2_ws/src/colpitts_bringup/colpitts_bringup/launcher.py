@@ -33,7 +33,9 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from rclpy.exceptions import NameValidationException
 from rclpy.signals import SignalHandlerOptions
+from rclpy.validate_namespace import validate_namespace
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.processes import NodeProcess, NodeSpec, describe_status, first_dead, stop
@@ -58,6 +60,8 @@ from colpitts_graph.topics import (
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
     SUPERVISOR_NODE,
+    absolute_name,
+    namespace_arguments,
 )
 
 PROG = "colpitts_bringup"
@@ -114,22 +118,44 @@ def look_for_another_graph(node: SupervisorNode) -> None:
 
 
 def refuse_if_domain_in_use(node: SupervisorNode, *, own: set[str]) -> None:
-    """DomainInUseError if another graph's nodes are on the domain (``own``: this run's nodes there now)."""
+    """DomainInUseError if another graph's nodes are in this run's namespace on the domain (``own``: this run's
+    nodes there now)."""
     found = graph_already_there(node.node_counts(), own=own)
     if found:
         domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        names = ", ".join(absolute_name(name, node.get_namespace()) for name in found)
         raise DomainInUseError(
-            f"another graph is running on ROS_DOMAIN_ID {domain} (found {', '.join('/' + n for n in found)}); "
-            "stop it, or run this one with another ROS_DOMAIN_ID"
+            f"another graph is running on ROS_DOMAIN_ID {domain} (found {names}); "
+            "stop it, or run this one with another ROS_DOMAIN_ID or --namespace"
         )
 
 
 WILDCARD_NODES = ("/**", "**")  # rcl's "every node" keys of a --params-file
 
 
-def check_params_file(path: str) -> None:
-    """ValueError naming the problem unless ``path`` is a --params-file for the ring nodes: YAML, node name ->
-    ``ros__parameters`` mapping, each name one of the ring's nodes (or a wildcard)."""
+def check_namespace(text: str) -> str:
+    """``text`` as an absolute ROS namespace (``run_a`` -> ``/run_a``), or ValueError naming what is wrong."""
+    namespace = text if text.startswith("/") else f"/{text}"
+    try:
+        validate_namespace(namespace)
+    except NameValidationException as error:
+        raise ValueError(f"--namespace: {text!r} is not a ROS namespace: {str(error).splitlines()[0]}") from None
+    return namespace
+
+
+def params_in_namespace(document: dict, namespace: str) -> dict:
+    """A --params-file document with its node keys (``node``, ``/node`` or ``<namespace>/node``) made the nodes'
+    full names in ``namespace``: rcl matches a key to a node's full name only."""
+    return {
+        key if key in WILDCARD_NODES else absolute_name(key.rpartition("/")[2], namespace): section
+        for key, section in document.items()
+    }
+
+
+def check_params_file(path: str, *, namespace: str = "/") -> dict:
+    """The document of ``path``, or ValueError naming the problem unless it is a --params-file for the ring
+    nodes: YAML, node name -> ``ros__parameters`` mapping, each name one of the ring's nodes (by itself or in
+    ``namespace``) or a wildcard."""
     try:
         document = yaml.safe_load(Path(path).read_text())
     except FileNotFoundError:
@@ -142,14 +168,16 @@ def check_params_file(path: str) -> None:
         raise ValueError(f"--params: {path} is not valid YAML{at}: {getattr(error, 'problem', error)}") from None
     if not isinstance(document, dict):
         raise ValueError(f"--params: {path} must map node names to their ros__parameters")
+    allowed = {*WILDCARD_NODES, *RING_NODES}
+    allowed |= {absolute_name(node, ns) for node in RING_NODES for ns in {"/", namespace}}
     for key, section in document.items():
         name = str(key)
-        if name not in WILDCARD_NODES and name.lstrip("/") not in RING_NODES:
-            raise ValueError(
-                f"--params: {path} names node {name!r}, which is not in the graph ({', '.join(RING_NODES)})"
-            )
+        if name not in allowed:
+            graph = ", ".join(absolute_name(node, namespace) for node in RING_NODES)
+            raise ValueError(f"--params: {path} names node {name!r}, which is not in the graph ({graph})")
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise ValueError(f"--params: {path}: node {name!r} needs a ros__parameters mapping")
+    return document
 
 
 @dataclass(frozen=True)
@@ -164,6 +192,7 @@ class RunConfig:
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
     priority: int = 0
+    namespace: str = "/"
     params_file: str | None = None
     record_dir: str | None = None
     master_x0: tuple[float, ...] | None = None
@@ -185,8 +214,9 @@ class RunConfig:
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
+        object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:
-            check_params_file(self.params_file)
+            check_params_file(self.params_file, namespace=self.namespace)
 
     @property
     def scenario(self) -> Scenario:
@@ -194,7 +224,7 @@ class RunConfig:
 
 
 def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
-    """The ring nodes' parameters as a ``--params-file`` document, keyed by node name.
+    """The ring nodes' parameters as a ``--params-file`` document, keyed by the nodes' full names.
 
     Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its
     publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step.
@@ -217,22 +247,36 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
     slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0)
     controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {"enable_step": scenario.enable_step}
     by_node = {MASTER_NODE: master, SLAVE_NODE: slave, CONTROLLER_NODE: controller}
-    return {f"/{node}": {"ros__parameters": values} for node, values in by_node.items()}
+    return {absolute_name(node, config.namespace): {"ros__parameters": values} for node, values in by_node.items()}
 
 
-def node_specs(config: RunConfig, *, params_file: Path) -> list[NodeSpec]:
-    """The processes of a run: the ring (one container, or one process per node) and, when recording, the
-    recorder last. Every ring process gets ``params_file`` and then the user's ``--params`` file."""
-    ros_args = ("--ros-args", "--params-file", str(params_file))
+def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ...]:
+    """The run's --params-file documents in ``log_dir``: the launcher's, then the user's ``--params`` (which
+    overrides it) with its keys in the run's namespace."""
+    files = [(log_dir / "parameters.yaml", node_parameters(config, log_dir=log_dir))]
     if config.params_file is not None:
-        ros_args += ("--params-file", config.params_file)
+        user = check_params_file(config.params_file, namespace=config.namespace)
+        files.append((log_dir / "user_parameters.yaml", params_in_namespace(user, config.namespace)))
+    for path, document in files:
+        path.write_text(yaml.safe_dump(document))
+    return tuple(path for path, _ in files)
+
+
+def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeSpec]:
+    """The processes of a run: the ring (one container, or one process per node) and, when recording, the
+    recorder last, all in the run's namespace. Every ring process gets ``params_files`` in order."""
+    in_namespace = namespace_arguments(config.namespace)
+    ros_args = ("--ros-args", *in_namespace)
+    for path in params_files:
+        ros_args += ("--params-file", str(path))
     if config.layout == "composed":
         components = tuple(NODE_PACKAGES[node][1] for node in RING_NODES)
         specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), config.priority, RING_NODES)]
     else:
         specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, config.priority, (node,)) for node in RING_NODES]
     if config.record_dir is not None:
-        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", (config.record_dir,), nodes=(RECORDER_NODE,)))
+        recorder_args = (config.record_dir, "--ros-args", *in_namespace) if in_namespace else (config.record_dir,)
+        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, nodes=(RECORDER_NODE,)))
     return specs
 
 
@@ -435,10 +479,9 @@ def launch(
     status_line = status_line or StatusLine(sys.stdout, active=False)
     with tempfile.TemporaryDirectory(prefix="colpitts_run_") as tmp:
         log_dir = Path(tmp)
-        params_file = log_dir / "parameters.yaml"
-        params_file.write_text(yaml.safe_dump(node_parameters(config, log_dir=log_dir)))
+        params_files = write_parameter_files(config, log_dir=log_dir)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = SupervisorNode(recording=config.record_dir is not None)
+        node = SupervisorNode(recording=config.record_dir is not None, namespace=config.namespace)
         discovery_end = time.monotonic() + DISCOVERY_S
         try:
             look_for_another_graph(node)
@@ -446,7 +489,7 @@ def launch(
             node.destroy_node()
             rclpy.try_shutdown()
             return USAGE_ERROR, None, str(error)
-        processes = [NodeProcess(spec) for spec in node_specs(config, params_file=params_file)]
+        processes = [NodeProcess(spec) for spec in node_specs(config, params_files=params_files)]
         ring = [p for p in processes if p.name != RECORDER_NODE]
         recorder = [p for p in processes if p.name == RECORDER_NODE]
         status, error = 0, None
@@ -490,7 +533,7 @@ def launch(
     if save_path is not None:
         save_states(save_path, record)
     bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
-    summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
+    summary = summarize(record, stats=stats, layout=config.layout, bag=bag) | {"namespace": config.namespace}
     summary["enable_response"] = run.enable_message
     return 0, summary, None
 
@@ -515,6 +558,13 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     )
     parser.add_argument("--enable-at", type=finite_float, default=20.0, help="sim time of the enable call, s")
     parser.add_argument("--params", metavar="FILE.yaml", help="a --ros-args --params-file for the nodes")
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        metavar="NS",
+        help="run the graph under this ROS namespace (its topics, services, parameters, clock and recorder), so "
+        "that graphs on one domain do not hear each other (default: the root namespace)",
+    )
     parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
     parser.add_argument(
         "--window",
@@ -563,6 +613,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         window=args.window,
         lead=args.lead,
         priority=args.priority,
+        namespace=args.namespace,
         params_file=args.params,
         record_dir=args.record,
         master_x0=args.master_x0,

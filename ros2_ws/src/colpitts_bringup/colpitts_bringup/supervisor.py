@@ -33,6 +33,8 @@ from colpitts_graph.topics import (
     SLAVE_START_SERVICE,
     SLAVE_STATE_TOPIC,
     SUPERVISOR_NODE,
+    absolute_name,
+    namespace_arguments,
 )
 
 RING_NODES = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
@@ -69,18 +71,21 @@ class Heartbeat:
 class SupervisorNode(Node):
     """Follows the ring nodes' heartbeats and drives the run through their services."""
 
-    def __init__(self, *, recording: bool) -> None:
-        super().__init__(SUPERVISOR_NODE)
+    def __init__(self, *, recording: bool, namespace: str = "/") -> None:
+        # In the graph's namespace, with its clock: the relative names resolve to this graph's topics and services.
+        super().__init__(SUPERVISOR_NODE, cli_args=["--ros-args", *namespace_arguments(namespace)])
         self._endpoints = expected_endpoints(recording=recording)
         self.heartbeats: dict[str, Heartbeat] = {}
-        self._names = {f"/{name}": name for name in RING_NODES}
+        self._names = {absolute_name(name, namespace): name for name in RING_NODES}
         self._diagnostics = self.create_subscription(
             DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics, DIAGNOSTICS_QOS
         )
-        self.master_start = self.create_client(Trigger, MASTER_START_SERVICE)
-        self.slave_start = self.create_client(Trigger, SLAVE_START_SERVICE)
-        self.enable = self.create_client(SetBool, ENABLE_SERVICE)
-        self.recorder_counts = self.create_client(Trigger, RECORDER_COUNTS_SERVICE) if recording else None
+        # By full name, so that messages about them say which graph's service it is.
+        service = self.resolve_service_name
+        self.master_start = self.create_client(Trigger, service(MASTER_START_SERVICE))
+        self.slave_start = self.create_client(Trigger, service(SLAVE_START_SERVICE))
+        self.enable = self.create_client(SetBool, service(ENABLE_SERVICE))
+        self.recorder_counts = self.create_client(Trigger, service(RECORDER_COUNTS_SERVICE)) if recording else None
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         now = time.monotonic()
@@ -114,7 +119,7 @@ class SupervisorNode(Node):
             have_sub = {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
             if publishers - have_pub or subscribers - have_sub:
                 missing = sorted((publishers - have_pub) | (subscribers - have_sub))
-                return f"{topic}: no endpoint of {', '.join(missing)} yet"
+                return f"{self.resolve_topic_name(topic)}: no endpoint of {', '.join(missing)} yet"
         if self._diagnostics.get_publisher_count() < len(RING_NODES):
             return f"{DIAGNOSTICS_TOPIC}: not every node's heartbeat publisher matched yet"
         if silent := self.silent(longer_than_s=float("inf")):
@@ -122,10 +127,13 @@ class SupervisorNode(Node):
         return None
 
     def node_counts(self) -> Counter[str]:
-        """How many nodes of each name the domain holds, in the root namespace (this one included)."""
-        return Counter(name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/")
+        """How many nodes of each name the domain holds in this graph's namespace (this one included)."""
+        own = self.get_namespace()
+        return Counter(name for name, namespace in self.get_node_names_and_namespaces() if namespace == own)
 
     def recorder_expected(self, n_steps: int) -> dict[str, int]:
-        """Messages the recorder must have written before the ring may stop: all steps 0..N."""
+        """Messages the recorder must have written (by fully qualified topic) before the ring may stop: all steps
+        0..N."""
         n = n_steps
-        return {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
+        expected = {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
+        return {self.resolve_topic_name(topic): count for topic, count in expected.items()}

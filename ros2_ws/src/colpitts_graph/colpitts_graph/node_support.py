@@ -28,7 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import UNKNOWN_NODE_NAME
+from colpitts_graph.topics import UNKNOWN_NODE_NAME, absolute_name
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
@@ -92,7 +92,7 @@ def check_finite(
     if received is None:
         message = f"non-finite {what} at step {step}: {values!r}; not published, stopping"
     else:
-        topic, publisher = received
+        topic, publisher = (node.resolve_topic_name(received[0]), absolute_name(received[1], node.get_namespace()))
         message = f"non-finite {what} received on {topic} from {publisher} at step {step}: {values!r}; stopping"
     raise NonFiniteError(node.get_name(), message)
 
@@ -114,7 +114,7 @@ class PublisherGuard:
     publisher is noticed within that period of its discovery. The middleware may know an endpoint a moment
     before its node's name (about 0.1 s here): an unnamed publisher is foreign once it stayed unnamed for
     ``UNNAMED_GRACE_S``. Publishers are told apart by node name: a second graph with the same node names is the
-    launcher's to refuse (it looks for one before it starts a run).
+    launcher's to refuse (it looks for one before it starts a run); one in another namespace is foreign here.
     """
 
     def __init__(self, node: Node, expected: dict[str, str]) -> None:
@@ -134,10 +134,11 @@ class PublisherGuard:
                 elif (info.node_name, info.node_namespace) == (name, namespace):
                     continue
                 else:
-                    who = f"node {info.node_namespace.rstrip('/')}/{info.node_name}"
+                    who = f"node {absolute_name(info.node_name, info.node_namespace)}"
                 raise ForeignPublisherError(
                     self._node.get_name(),
-                    f"a foreign publisher on {topic}: {who} (only {name} may publish there); stopping",
+                    f"a foreign publisher on {self._node.resolve_topic_name(topic)}: {who} "
+                    f"(only {absolute_name(name, namespace)} may publish there); stopping",
                 )
 
 

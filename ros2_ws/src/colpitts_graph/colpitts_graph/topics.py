@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 
-# Node names (absolute, no namespace).
+# Node names. A graph may run under a ROS namespace (``--namespace``); the names below are relative to it.
 MASTER_NODE = "colpitts_master"
 SLAVE_NODE = "colpitts_slave"
 CONTROLLER_NODE = "backstepping_controller"
@@ -28,19 +28,41 @@ RECORDER_NODE = "colpitts_recorder"
 # What the graph API names an endpoint whose node is not discovered yet (it gets its name a moment later).
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
-# Topics.
-MASTER_STATE_TOPIC = "/master/state"
-SLAVE_STATE_TOPIC = "/slave/state"
-CONTROL_TOPIC = "/controller/u"
+# Topics. The ring's are relative, so that a graph under a namespace has its own; /clock is absolute as every
+# ROS tool expects it (a namespaced graph remaps it to <namespace>/clock), and so are /parameter_events and
+# /diagnostics, which rclpy and the diagnostics tools use domain-wide (heartbeats carry the node's full name).
+MASTER_STATE_TOPIC = "master/state"
+SLAVE_STATE_TOPIC = "slave/state"
+CONTROL_TOPIC = "controller/u"
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
 
-# Services.
-ENABLE_SERVICE = f"/{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
-MASTER_START_SERVICE = f"/{MASTER_NODE}/start"  # std_srvs/srv/Trigger
-SLAVE_START_SERVICE = f"/{SLAVE_NODE}/start"  # std_srvs/srv/Trigger
-RECORDER_COUNTS_SERVICE = f"/{RECORDER_NODE}/counts"  # std_srvs/srv/Trigger, JSON {topic: messages written}
+# Services (relative, like the topics).
+ENABLE_SERVICE = f"{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
+MASTER_START_SERVICE = f"{MASTER_NODE}/start"  # std_srvs/srv/Trigger
+SLAVE_START_SERVICE = f"{SLAVE_NODE}/start"  # std_srvs/srv/Trigger
+RECORDER_COUNTS_SERVICE = f"{RECORDER_NODE}/counts"  # std_srvs/srv/Trigger, JSON {topic: messages written}
+
+
+def absolute_name(name: str, namespace: str = "/") -> str:
+    """The fully qualified name of the graph's topic, service or node ``name`` when it runs in ``namespace``
+    (an absolute ``name`` stays as it is): what a bag, the graph API and ``ros2`` show."""
+    return name if name.startswith("/") else f"{namespace.rstrip('/')}/{name}"
+
+
+def clock_topic(namespace: str) -> str:
+    """The clock of a graph run in ``namespace``: /clock in the root, ``<namespace>/clock`` otherwise."""
+    return absolute_name(CLOCK_TOPIC.lstrip("/"), namespace)
+
+
+def namespace_arguments(namespace: str) -> tuple[str, ...]:
+    """The ``--ros-args`` that put a process's nodes in ``namespace``, with their own clock there (nothing for the
+    root namespace)."""
+    if namespace == "/":
+        return ()
+    return ("-r", f"__ns:={namespace}", "-r", f"{CLOCK_TOPIC}:={clock_topic(namespace)}")
+
 
 # Message types as ROS type strings (the recorder writes them into the bag).
 OSCILLATOR_STATE_TYPE = "colpitts_msgs/msg/OscillatorState"

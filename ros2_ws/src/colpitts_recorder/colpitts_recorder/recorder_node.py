@@ -106,7 +106,10 @@ class Recorder(Node):
         self._definitions: dict[str, MessageDefinition] = {}
         self._by_topic: dict[str, Subscription] = {}
         self.last_message_time = time.monotonic()
-        for topic, (type_name, qos) in (topics or RECORDED_TOPICS).items():
+        # Keyed by the full name (in the node's namespace, after remapping): what the bag and ~/counts say.
+        self._clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
+        for name, (type_name, qos) in (topics or RECORDED_TOPICS).items():
+            topic = self.resolve_topic_name(name)
             self._definitions[topic] = message_definition(type_name)
             self._by_topic[topic] = self.create_subscription(
                 message_class(type_name), topic, partial(self._on_message, topic), keep_all(qos), raw=True
@@ -137,7 +140,7 @@ class Recorder(Node):
         if not self._writer.has_topic(topic):
             self._add_channel(topic)
             self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
-        if topic == CLOCK_TOPIC:
+        if topic == self._clock_topic:
             self._sim_now_ns = clock_nanoseconds(data)
         log_time = self._sim_now_ns if self._sim_time else info["received_timestamp"]
         sequence = info.get("publication_sequence_number", 0)
