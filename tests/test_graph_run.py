@@ -270,3 +270,14 @@ def test_bad_command_line_is_one_line_and_exit_2(args, message):
     assert result.returncode == 2
     assert message in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("colpitts_bringup: error:")
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_a_parameter_no_node_has_in_params_is_named_and_exit_2(tmp_path, layout):
+    params = tmp_path / "typo.yaml"
+    params.write_text("backstepping_controller:\n  ros__parameters:\n    k_3: 2.0\n")
+    result = launch("--duration", "1", "--enable-at", "0", "--rtf", "0", "--layout", layout, "--params", str(params))
+    assert result.returncode == 2 and result.stdout == ""
+    assert "/backstepping_controller has no parameter 'k_3' (its parameters: enable_step, k1, k2, k3," in result.stderr
+    assert result.stderr.strip().splitlines()[-1].endswith("refused its parameters (its line above says why)")
+    assert "Traceback" not in result.stderr

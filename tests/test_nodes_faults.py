@@ -12,7 +12,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from backstepping_controller.controller_node import ControllerNode
-from colpitts_graph.node_support import NonFiniteError
+from colpitts_graph.node_support import NonFiniteError, check_overrides_declared
 from colpitts_graph.topics import CONTROL_TOPIC, RING_QOS
 from colpitts_msgs.msg import ControlInput, OscillatorState
 from colpitts_slave.slave_node import SlaveNode
@@ -68,3 +68,21 @@ def test_a_non_finite_state_to_the_controller_names_its_source(context, master_x
             controller.on_slave_state(_state(0, slave_x))
     finally:
         controller.destroy_node()
+
+
+def test_a_parameter_the_node_does_not_have_is_named_not_ignored():
+    rclpy.init(args=["--ros-args", "-p", "k4:=1.0", "-p", "k3:=2.0"])
+    try:
+        controller = ControllerNode()
+        try:
+            with pytest.raises(ValueError, match=r"^/backstepping_controller has no parameter 'k4' \(its parameters: "):
+                check_overrides_declared(controller)
+        finally:
+            controller.destroy_node()
+        rclpy.shutdown()
+        rclpy.init(args=["--ros-args", "-p", "k3:=2.0"])
+        controller = ControllerNode()
+        check_overrides_declared(controller)  # every override declared: nothing to say
+        controller.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -46,7 +46,7 @@ from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_end
 from colpitts_core.cli_support import USAGE_ERROR, ArgumentParser, finite_float, positive_int, run
 from colpitts_core.cost import divergence_message
 from colpitts_core.scenario import Scenario
-from colpitts_graph.node_support import RATE_RANGE_HZ
+from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, RATE_RANGE_HZ
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
@@ -97,6 +97,10 @@ class RunError(Exception):
 
 class DomainInUseError(Exception):
     """Another graph's nodes are on this ROS domain; the message names them and says how to avoid it."""
+
+
+class ParametersRefusedError(Exception):
+    """A node refused its parameters when it was made (its own line on stderr says which and why)."""
 
 
 GRAPH_NODES = (*RING_NODES, RECORDER_NODE, SUPERVISOR_NODE)
@@ -318,6 +322,8 @@ class Run:
         if _signals_received:
             raise KeyboardInterrupt
         dead = first_dead(self.processes)
+        if dead is not None and dead.exit_status() == BAD_PARAMETER_EXIT_STATUS:
+            raise ParametersRefusedError(f"{dead.spec.label} refused its parameters (its line above says why)")
         if dead is not None:
             raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
 
@@ -505,7 +511,7 @@ def launch(
             run.execute()
         except RunError as failure:
             status, error = RUN_FAILED, str(failure)
-        except DomainInUseError as refusal:
+        except (DomainInUseError, ParametersRefusedError) as refusal:
             status, error = USAGE_ERROR, str(refusal)
         except KeyboardInterrupt:
             status, error = 130, "interrupted"

@@ -16,6 +16,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -185,13 +186,34 @@ def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[fl
     return msg
 
 
+def check_overrides_declared(node: Node) -> None:
+    """ValueError naming the parameters given to ``node`` (``--params-file``, ``-p``) that it does not declare.
+
+    rclpy ignores an override of an undeclared parameter without a word, so a misspelt gain in a params file would
+    run the paper's gains instead. rclpy keeps the overrides and the declared parameters in private attributes only.
+    """
+    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
+    if unknown:
+        raise ValueError(
+            f"{node.get_fully_qualified_name()} has no parameter {', '.join(map(repr, unknown))} "
+            f"(its parameters: {', '.join(sorted(node._parameters))})"
+        )
+
+
+def program_name() -> str:
+    """How this process calls itself in messages: the module run with ``python -m`` (``colpitts_slave``,
+    ``colpitts_graph.container``), else the script's name."""
+    spec = getattr(sys.modules["__main__"], "__spec__", None)
+    return spec.name.removesuffix(".__main__") if spec is not None else Path(sys.argv[0]).name
+
+
 def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> int:
     """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
     not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
     callback: a non-finite value, a foreign publisher), or 2 for a bad parameter (range, type, an
-    inadmissible value: one line on stderr).
+    inadmissible value, one the node does not have: one line on stderr).
     """
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
     # spin loop polls ends the nodes between two messages instead.
@@ -203,8 +225,9 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
     try:
         for node_class in node_classes:
             nodes.append(node_class())
+            check_overrides_declared(nodes[-1])
     except (ValueError, ParameterException) as error:
-        print(f"{sys.argv[0]}: error: {error}", file=sys.stderr)
+        print(f"{program_name()}: error: {error}", file=sys.stderr)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
