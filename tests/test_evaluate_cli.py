@@ -1,5 +1,7 @@
-"""``python -m sso_tuner evaluate``: TSS of one pair of gains; bad input exits 2 with one line."""
+"""``python -m sso_tuner evaluate`` and ``margin``: TSS of one pair of gains, its delay margin; bad input exits 2
+with one line."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -8,7 +10,12 @@ import numpy as np
 import pytest
 
 from colpitts_core.batch import evaluate_tss
+from colpitts_core.conditions import Conditions, with_mismatch
+from colpitts_core.gains import Gains
+from colpitts_core.margin import delay_margin
+from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.scenario import Scenario
+from sso_tuner import cli
 
 
 def evaluate(*args: str) -> subprocess.CompletedProcess:
@@ -93,3 +100,74 @@ def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers():
     line = done.stderr.strip()
     assert len(line.splitlines()) == 1 and line.startswith("sso_tuner: error: dt = 1e-09 s over t_final = 70.0 s")
     assert "1,564.6 GiB" in line and "GiB available" in line
+
+
+def in_process(capsys, *argv: str) -> tuple[int, str, str]:
+    """``sso_tuner ARGV`` through the CLI's own ``main`` in this process: (status, stdout, stderr)."""
+    status = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_evaluate_under_conditions_states_them_and_has_the_batch_tss(capsys):
+    conditions_args = ["--delay-steps", "4", "--mismatch", "0.02", "--noise-std", "0.01", "--noise-seed", "6"]
+    status, out, _ = in_process(
+        capsys, "evaluate", "--k1", "0.1", "--k3", "2.5", "--t-final", "3", "--json", *conditions_args
+    )
+    assert status == 0
+    result = json.loads(out)
+    slave = with_mismatch(PAPER_PARAMS, (0.02,) * 5)
+    conditions = Conditions(delay_steps=4, slave_params=slave, noise_std=0.01, noise_seed=6)
+    assert result["tss"] == evaluate_tss(np.array([[0.1, 2.5]]), Scenario(t_final=3.0, conditions=conditions))[0]
+    assert result["conditions"] == {
+        "delay_steps": 4,
+        "delay_ms": 4.0,
+        "slave_params": dataclasses.asdict(slave),
+        "noise_std": 0.01,
+        "noise_seed": 6,
+    }
+    assert "tss_closed_form" not in result  # the closed form is the ideal loop's
+    slave_args = ["--slave-params", "30,0.8,20,0.08,10.5"]
+    status, out, _ = in_process(capsys, "evaluate", "--k1", "0", "--k3", "2.5", "--t-final", "3", *slave_args)
+    assert status == 0 and "conditions: delay 0 steps (0 ms); slave a = 30, b = 0.8, c = 20, d = 0.08, e = 10.5" in out
+
+
+def test_margin_reports_the_core_delay_margin(capsys):
+    args = ["--k1", "0", "--k3", "10", "--dt", "0.005", "--t-final", "20", "--max-delay-steps", "40"]
+    status, out, _ = in_process(capsys, "margin", *args, "--json")
+    assert status == 0
+    result = json.loads(out)
+    margin = delay_margin(Gains(k1=0.0, k3=10.0), Scenario(dt=0.005, t_final=20.0), max_delay_steps=40)
+    assert (result["delay_margin_steps"], result["delay_margin_ms"]) == (margin.delay_steps, margin.delay_ms)
+    assert result["at_search_limit"] is False and result["threshold"] == 1e-3
+    status, out, _ = in_process(capsys, "margin", *args)
+    assert status == 0 and out.startswith(f"delay margin: {margin.delay_steps} steps = {margin.delay_ms:g} ms\n")
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--delay-steps", "-1"], ["--delay-steps", ">= 0", "-1"]),
+        (["--delay-steps", "2.5"], ["--delay-steps", "not an integer", "2.5"]),
+        (["--delay-steps", "3000"], ["--delay-steps", "3000", "< n_steps = 3000"]),
+        (["--slave-params", "30,0.8,20,-0.08,10"], ["--slave-params", "d must be > 0", "-0.08"]),
+        (["--slave-params", "30,0.8,20,nan,10"], ["--slave-params", "finite", "nan"]),
+        (["--slave-params", "30,0.8"], ["--slave-params", "5 comma-separated values"]),
+        (["--mismatch", "-1.5"], ["--mismatch", "> -1", "-1.5"]),
+        (["--mismatch", "0.1,0.1"], ["--mismatch", "1 or 5"]),
+        (["--mismatch", "0.1", "--slave-params", "30,0.8,20,0.08,10"], ["not allowed with"]),
+        (["--noise-std", "-0.01"], ["--noise-std", ">= 0", "-0.01"]),
+        (["--noise-std", "inf"], ["--noise-std", "finite"]),
+        (["--noise-seed", "-1"], ["--noise-seed", ">= 0"]),
+    ],
+)
+def test_bad_conditions_are_one_line_and_exit_2(capsys, args, words):
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0", "--k3", "2.5", "--t-final", "3", *args)
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and all(word in err for word in words), err
+
+
+def test_bad_margin_options_are_one_line_and_exit_2(capsys):
+    for args, word in [(["--max-delay-steps", "1000"], "--max-delay-steps"), (["--threshold", "0"], "--threshold")]:
+        status, out, err = in_process(capsys, "margin", "--k1", "0", "--k3", "2.5", "--t-final", "1", *args)
+        assert status == 2 and out == "" and len(err.strip().splitlines()) == 1 and word in err, err

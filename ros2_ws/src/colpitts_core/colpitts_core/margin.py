@@ -63,7 +63,7 @@ class DelayMargin:
     @property
     def delay_ms(self) -> float | None:
         """The margin in milliseconds, d * h * 1000; None if there is none."""
-        return None if self.delay_steps is None else self.delay_steps * self.dt * 1000.0
+        return None if self.delay_steps is None else self.delay_steps * (self.dt * 1000.0)
 
     @property
     def at_search_limit(self) -> bool:

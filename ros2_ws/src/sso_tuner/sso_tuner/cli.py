@@ -148,7 +148,7 @@ def conditions_record(scenario: Scenario) -> dict:
     slave = conditions.slave_params
     return {
         "delay_steps": conditions.delay_steps,
-        "delay_ms": conditions.delay_steps * scenario.dt * 1000.0,
+        "delay_ms": conditions.delay_steps * (scenario.dt * 1000.0),
         "slave_params": None if slave is None else dataclasses.asdict(slave),
         "noise_std": conditions.noise_std,
         "noise_seed": conditions.noise_seed,
@@ -161,7 +161,7 @@ def conditions_text(scenario: Scenario, *, delay: bool = True) -> str:
     if conditions.is_ideal:
         return "conditions: ideal loop (no delay, slave on the master's parameters, no noise)"
     slave = conditions.slave_params
-    parts = [f"delay {conditions.delay_steps} steps ({conditions.delay_steps * scenario.dt * 1000.0:g} ms)"] * delay
+    parts = [f"delay {conditions.delay_steps} steps ({conditions.delay_steps * (scenario.dt * 1000.0):g} ms)"] * delay
     parts += [
         "slave on the master's parameters"
         if slave is None
