@@ -36,8 +36,8 @@ CONDITIONS = {
 
 
 def short(conditions: Conditions = IDEAL, **kwargs) -> Scenario:
-    # 1,000 steps that cross a noise block boundary and, with enable_at > 0, start the controller mid-block.
-    return Scenario(dt=2e-3, t_final=2.0, conditions=conditions, **kwargs)
+    # 1,250 steps, which cross a noise block boundary; with enable_at > 0 the controller starts mid-block.
+    return Scenario(dt=2e-3, t_final=2.5, conditions=conditions, **kwargs)
 
 
 @pytest.mark.parametrize("enable_at", [0.0, 0.5])

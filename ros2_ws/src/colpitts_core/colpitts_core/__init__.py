@@ -3,8 +3,10 @@
 One module per idea: ``model`` (the oscillator, eqs. 1-3), ``gains`` (the
 admissible set), ``control`` (the backstepping law of section 3, step 3),
 ``stepper`` (one sampled-data RK4 step), ``scenario`` (what is simulated),
-``simulate`` (the per-candidate reference path), ``cost`` (TSS, eq. 14),
-``batch`` (TSS of a whole population in one call) and ``closed_form`` (the
+``conditions`` (the loop's transport delay, slave mismatch and measurement
+noise), ``simulate`` (the per-candidate reference path), ``cost`` (TSS, eq. 14),
+``batch`` (TSS of a whole population in one call, under one or several
+scenarios), ``margin`` (the delay margin) and ``closed_form`` (the
 continuous-time TSS of the linear error dynamics). The ROS nodes, the tuner
 and the analysis all import these; none keeps a copy.
 """

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.conditions import measurement_noise
+from colpitts_core.conditions import NOISE_BLOCK, measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
@@ -56,11 +56,8 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     slave_params = scenario.slave_params.as_tuple()
     conditions = scenario.conditions
     n, h, k_on, delay = scenario.n_steps, scenario.dt, scenario.enable_step, conditions.delay_steps
-    noise = None
-    if conditions.noise_std > 0.0:
-        noise = measurement_noise(
-            seed=conditions.noise_seed, std=conditions.noise_std, first_step=0, n_steps=n
-        ).tolist()  # rows of builtin floats: the arithmetic below stays on floats
+    noisy = conditions.noise_std > 0.0
+    noise: list[list[float]] = []
     master = np.empty((n + 1, 3))
     slave = np.empty((n + 1, 3))
     u = np.zeros(n)
@@ -72,7 +69,15 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     measured = deque(maxlen=delay + 1)
     for k in range(n):
         states = (xm, ym, zm, xs, ys, zs)
-        measured.append(states if noise is None else tuple(s + w for s, w in zip(states, noise[k])))
+        if noisy:
+            if k % NOISE_BLOCK == 0:
+                # One block at a time, as a live controller draws it: memory stays flat over long runs, and the rows
+                # are builtin floats so that the arithmetic below stays on floats.
+                noise = measurement_noise(
+                    seed=conditions.noise_seed, std=conditions.noise_std, first_step=k, n_steps=NOISE_BLOCK
+                ).tolist()
+            states = tuple(s + w for s, w in zip(states, noise[k % NOISE_BLOCK]))
+        measured.append(states)
         if k - delay >= k_on:
             u[k] = control_input(*measured[0], gains.k1, gains.k3, a, b, d, e)
         xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, a, b, c, d, e)
