@@ -11,13 +11,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from colpitts_analysis import metrics
 from colpitts_analysis.bag import BagError, open_bag
 from colpitts_analysis.cli import main
 from colpitts_analysis.commands import export, info, report
 from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
+from colpitts_core.conditions import Conditions, with_mismatch
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
+from colpitts_core.model import PAPER_PARAMS, ColpittsParams
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
@@ -87,8 +90,14 @@ def test_info_counts_rates_and_schedule(bag_dir):
     data = info(open_bag(bag_dir))
     counts = {t["name"]: t["count"] for t in data["topics"]}
     n = SCENARIO.n_steps
-    assert counts == {"/clock": n + 1, "/master/state": n + 1, "/slave/state": n + 1, "/controller/u": n}
-    assert data["message_count"] == 4 * n + 3
+    assert counts == {
+        "/clock": n + 1,
+        "/master/state": n + 1,
+        "/slave/state": n + 1,
+        "/controller/u": n,
+        "/run_parameters": 2,
+    }
+    assert data["message_count"] == 4 * n + 3 + 2
     assert data["duration_s"] == pytest.approx(SCENARIO.t_final)
     rates = {t["name"]: t["rate_hz"] for t in data["topics"]}
     assert rates["/master/state"] == pytest.approx(1000.0)
@@ -98,7 +107,7 @@ def test_info_counts_rates_and_schedule(bag_dir):
 
 def test_export_writes_one_csv_per_topic(bag_dir, tmp_path, trajectory):
     result = export(open_bag(bag_dir), tmp_path / "csv")
-    assert set(result["files"]) == {"/clock", "/master/state", "/slave/state", "/controller/u"}
+    assert set(result["files"]) == {"/clock", "/master/state", "/slave/state", "/controller/u", "/run_parameters"}
     with open(result["files"]["/slave/state"]["path"], newline="") as stream:
         rows = list(csv.DictReader(stream))
     assert len(rows) == SCENARIO.n_steps + 1
@@ -210,3 +219,26 @@ def test_a_bag_with_the_graphs_of_two_namespaces_is_refused():
     two = SimpleNamespace(path="two", topics={"/a/master/state": None, "/b/master/state": None})
     with pytest.raises(BagError, match=r"several namespaces \(/a, /b\)"):
         graph_namespace(two)
+
+
+@pytest.mark.parametrize(
+    "conditions",
+    [
+        Conditions(delay_steps=3),
+        Conditions(delay_steps=2, slave_params=with_mismatch(PAPER_PARAMS, (0.02, -0.01, 0.05, 0.0, -0.03))),
+        Conditions(delay_steps=1, noise_std=0.05, noise_seed=7, slave_params=ColpittsParams(c=20.5)),
+    ],
+)
+def test_report_replays_a_run_under_its_recorded_conditions(tmp_path, conditions):
+    scenario = dataclasses.replace(SCENARIO, conditions=conditions)
+    trajectory = simulate(scenario, GAINS)
+    write_trajectory_bag(tmp_path / "bag", trajectory)
+    run = extract_run(open_bag(tmp_path / "bag"))
+    assert run.conditions == conditions and run.enable_step == SCENARIO.enable_step
+    result = report(open_bag(tmp_path / "bag"))
+    assert result["offline"]["max_state_difference"] == 0.0 and result["not_trustworthy"] is None
+    assert result["tss_after_enable"] == pytest.approx(trajectory.tss, rel=1e-12)
+    assert result["conditions"]["delay_steps"] == conditions.delay_steps
+    # Replayed as if ideal, the same states are not the scheme's: the conditions are what makes them agree.
+    ideal = dataclasses.replace(run, conditions=Conditions())
+    assert not metrics.offline_twin(ideal)["max_state_difference"] <= 1e-9

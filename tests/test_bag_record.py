@@ -89,19 +89,24 @@ def _start_recorder(bag: Path, ros) -> subprocess.Popen:
     process = subprocess.Popen(
         [sys.executable, "-m", "colpitts_recorder", str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    _until(executor, node.ready.service_is_ready, what="the recorder's ~/ready service")
-    deadline = time.monotonic() + 30
-    while True:
-        future = node.ready.call_async(Trigger.Request())
-        _until(executor, future.done, what="a ~/ready answer")
-        if future.result().success:
-            break
-        assert time.monotonic() < deadline, future.result().message
-    _until(
-        executor,
-        lambda: all(p.get_subscription_count() >= 1 for p in node.pubs.values()),
-        what="our publishers to match the recorder",
-    )
+    try:  # a recorder left running would be "another graph" to every later launcher on this domain
+        _until(executor, node.ready.service_is_ready, what="the recorder's ~/ready service")
+        deadline = time.monotonic() + 30
+        while True:
+            future = node.ready.call_async(Trigger.Request())
+            _until(executor, future.done, what="a ~/ready answer")
+            if future.result().success:
+                break
+            assert time.monotonic() < deadline, future.result().message
+        _until(
+            executor,
+            lambda: all(p.get_subscription_count() >= 1 for p in node.pubs.values()),
+            what="our publishers to match the recorder",
+        )
+    except BaseException:
+        process.kill()
+        process.communicate(timeout=30)
+        raise
     return process
 
 

@@ -19,6 +19,7 @@ from colpitts_bringup.launcher import (
     write_parameter_files,
 )
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
+from colpitts_bringup.summary import enable_step, summarize
 from colpitts_graph.container import ComponentError, load_node_class, main
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
 
@@ -83,12 +84,13 @@ def _write(path: Path, dtype: np.dtype, rows: list[tuple]) -> None:
         file.write(np.array(rows, dtype=dtype).tobytes())
 
 
-def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset()) -> None:
-    """Logs of an n-step run at 1 kHz from t0 = 100 s: step k due at 100 + (k + 1) ms, late if k in ``late``."""
+def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset(), delay: int = 0) -> None:
+    """Logs of an n-step run at 1 kHz from t0 = 100 s: step k due at 100 + (k + 1) ms, late if k in ``late``;
+    U_k computed from the states of step k - ``delay``, the law's from step 2 on."""
     t0, h = 100.0, 1e-3
     master = [(t0 + k * h, t0 + (k + 1) * h, k, k, 0.0, 0.0) for k in range(n + 1)]
     slave = [(t0 + k * h + (3e-4 if k - 1 in late else -3e-4), np.nan, k, 0.0, 0.0, 0.0) for k in range(n + 1)]
-    control = [(t0 + k * h, k, 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
+    control = [(t0 + k * h, k, max(k - delay, -1), 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
     _write(log_path(tmp_path, "colpitts_master"), STATE_RECORD, master)
     _write(log_path(tmp_path, "colpitts_slave"), STATE_RECORD, slave)
     _write(log_path(tmp_path, "backstepping_controller"), CONTROL_RECORD, control)
@@ -102,6 +104,14 @@ def test_read_run_gives_the_published_arrays_and_the_timing(tmp_path):
     assert record.gains.tolist() == [[0.1, 0.0, 2.0]] * 6
     assert stats["overruns"] == 3 and stats["late_episodes"] == 2 and stats["caught_up"] is True
     assert stats["lateness_ms_max"] == pytest.approx(0.3)
+
+
+def test_a_delayed_run_switches_on_at_the_step_whose_states_gave_the_first_enabled_input(tmp_path):
+    _logs(tmp_path, 6, delay=2)
+    record, _ = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
+    assert record.delay_steps == 2 and enable_step(record) == 0
+    summary = summarize(record, stats={}, layout="composed", bag=None)
+    assert (summary["enable_step"], summary["delay_steps"]) == (0, 2)
 
 
 def test_read_run_refuses_a_log_with_a_missing_step(tmp_path):

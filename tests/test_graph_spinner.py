@@ -154,9 +154,9 @@ def test_publish_log_flushes_once_the_flush_period_has_passed(context, tmp_path)
     path = tmp_path / "control.bin"
     node = Node("publish_log_test2", parameter_overrides=[Parameter("publish_log", value=str(path))])
     log = PublishLog(node, CONTROL_RECORD)
-    log.append(time.perf_counter(), 0, 0.5, True, 0.1, 0.0, 2.0)
+    log.append(time.perf_counter(), 0, 0, 0.5, True, 0.1, 0.0, 2.0)
     assert len(read_records(path, CONTROL_RECORD)) == 0
-    log.append(time.perf_counter() + 1.0, 1, 0.25, False, 0.1, 0.0, 2.0)  # published a second later
+    log.append(time.perf_counter() + 1.0, 1, 1, 0.25, False, 0.1, 0.0, 2.0)  # published a second later
     records = read_records(path, CONTROL_RECORD)
     assert records["u"].tolist() == [0.5, 0.25] and records["enabled"].tolist() == [True, False]
     log.close()

@@ -25,6 +25,7 @@ def _record(n: int = 6) -> RunRecord:
     enabled = np.array([False, False, True, True, True, False])[:n]
     return RunRecord(
         dt=0.5,
+        delay_steps=0,
         master=rng.normal(size=(n + 1, 3)),
         slave=rng.normal(size=(n + 1, 3)),
         u=rng.normal(size=n) * enabled,
@@ -57,6 +58,7 @@ def test_summary_tss_is_the_cores_from_the_enable_step():
     assert summary["bag"] == "/x" and summary["steps"] == 6 and summary["layout"] == "composed"
     never = RunRecord(
         dt=0.5,
+        delay_steps=0,
         master=record.master,
         slave=record.slave,
         u=0 * record.u,

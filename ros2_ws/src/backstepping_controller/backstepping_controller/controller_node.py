@@ -14,6 +14,14 @@ k_on, and the controller does not compute U_{k_on} until a request has come,
 so the step is exact however late the caller is. Each U_k goes to the publish
 log with the gains it was computed with; the heartbeat reports the next step,
 whether the controller is enabled, |e_k| and whether it waits at k_on.
+
+Networked loop (``colpitts_core.conditions``, read-only parameters set at
+start): with a transport delay of d = ``delay_steps``, the states measured at
+step j give the input of step j + d, U_{j+d} = law(M~_j, S~_j) once j >= k_on
+(U_0 .. U_{d-1} are 0), so the slave may run up to d steps ahead of the
+controller's measurements: the ring pipelines. With ``noise_std`` > 0 the law
+sees M_j, S_j plus the core's seeded measurement noise of step j. "Steps" of
+enabling and of the heartbeat are measurement steps j.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
 
+from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
@@ -101,6 +110,9 @@ class ControllerNode(Node):
             ),
         )
         self._enable_step = self.get_parameter("enable_step").value
+        self._conditions = self._declare_conditions()
+        self._delay = self._conditions.delay_steps
+        self._noise_block, self._noise_rows = -1, []  # the block of measurement noise in use, as builtin floats
         self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
         self._connected = False  # until /controller/u has its subscribers matched
         # While U_0 waits for those matches: when to check again (perf_counter s; None = not waiting). A fixed
@@ -117,10 +129,10 @@ class ControllerNode(Node):
 
         self._enabled_from: int | None = None  # the step from which U is the law's; None: disabled
         self._requested = False  # whether ~/enable was called (the switch-on step waits for it)
-        self._next_step = 0  # the next step U is computed for
-        self._error_norm = math.nan  # |M_k - S_k| of the last step computed
+        self._next_step = 0  # the next measurement step j (the input computed from it is U_{j+d})
+        self._error_norm = math.nan  # |M_j - S_j| of the last step measured
         self._masters: dict[int, tuple[float, float, float]] = {}
-        self._slave: OscillatorState | None = None
+        self._slaves: dict[int, tuple[float, float, float]] = {}  # S_j .. S_{j+d}: the slave runs up to d ahead
         self._pub = self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
         self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS)
         self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
@@ -130,6 +142,38 @@ class ControllerNode(Node):
         self._log = PublishLog(self, CONTROL_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE})
+
+    def _declare_conditions(self) -> Conditions:
+        """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)
+        and return them as validated core ``Conditions``."""
+        for name, default, description, ranges in (
+            (
+                "delay_steps",
+                0,
+                "Transport delay d in steps: U_{j+d} is computed from the states measured at j.",
+                {"integer_range": [IntegerRange(from_value=0, to_value=RING_DEPTH // 2)]},
+            ),
+            (
+                "noise_std",
+                0.0,
+                "Standard deviation of the noise on each measured state component (0: none).",
+                {"floating_point_range": [FloatingPointRange(from_value=0.0, to_value=1e6)]},
+            ),
+            (
+                "noise_seed",
+                0,
+                "Seed of the measurement noise (colpitts_core.conditions.measurement_noise).",
+                {"integer_range": [IntegerRange(from_value=0, to_value=2**62)]},
+            ),
+        ):
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=description, read_only=True, **ranges)
+            )
+        return Conditions(
+            delay_steps=self.get_parameter("delay_steps").value,
+            noise_std=self.get_parameter("noise_std").value,
+            noise_seed=self.get_parameter("noise_seed").value,
+        )
 
     def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Accept a set of gains only if, together with the unchanged ones, they are admissible."""
@@ -192,8 +236,8 @@ class ControllerNode(Node):
             self._compute()
 
     def on_slave_state(self, msg: OscillatorState) -> None:
-        if msg.step == self._next_step:
-            self._slave = msg
+        if self._next_step <= msg.step <= self._next_step + self._delay:
+            self._slaves[msg.step] = (msg.x, msg.y, msg.z)
             self._compute()
 
     def next_deadline(self) -> float | None:
@@ -208,34 +252,54 @@ class ControllerNode(Node):
         self._compute()
 
     def _compute(self) -> None:
-        """Publish U_k once both M_k and S_k (k = the next step) are here."""
-        slave, k = self._slave, self._next_step
-        if slave is None or slave.step != k or k not in self._masters:
-            return
-        if self._waiting_for_request():
-            self._heartbeat.publish()  # at once: the caller may be waiting to hear that the ring is here
-            return
-        if not self._connected:
-            if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
-                self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
+        """Publish U_{j+d} for each next step j whose M_j and S_j are both here (with U_0 .. U_{d-1} = 0 first)."""
+        while self._next_step in self._masters and self._next_step in self._slaves:
+            j = self._next_step
+            if self._waiting_for_request():
+                self._heartbeat.publish()  # at once: the caller may be waiting to hear that the ring is here
                 return
-            self._connected = True
-        xm, ym, zm = self._masters.pop(k)
-        xs, ys, zs = slave.x, slave.y, slave.z
-        check_finite(self, "master state", k, (xm, ym, zm), received=(MASTER_STATE_TOPIC, MASTER_NODE))
-        check_finite(self, "slave state", k, (xs, ys, zs), received=(SLAVE_STATE_TOPIC, SLAVE_NODE))
+            if not self._connected:
+                if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
+                    self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
+                    return
+                self._connected = True
+                for k in range(self._delay):  # nothing measured arrives before step d
+                    self._publish(k, 0.0, False, measured=-1)
+            xm, ym, zm = self._masters.pop(j)
+            xs, ys, zs = self._slaves.pop(j)
+            check_finite(self, "master state", j, (xm, ym, zm), received=(MASTER_STATE_TOPIC, MASTER_NODE))
+            check_finite(self, "slave state", j, (xs, ys, zs), received=(SLAVE_STATE_TOPIC, SLAVE_NODE))
+            self._error_norm = math.hypot(xm - xs, ym - ys, zm - zs)
+            enabled = self._enabled_at(j)
+            u = 0.0
+            if enabled:
+                if self._conditions.noise_std > 0.0:
+                    wxm, wym, wzm, wxs, wys, wzs = self._noise(j)
+                    xm, ym, zm, xs, ys, zs = xm + wxm, ym + wym, zm + wzm, xs + wxs, ys + wys, zs + wzs
+                k1, _, k3 = self._gains
+                u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e)
+                check_finite(self, "control input", j, (u,))
+            self._next_step = j + 1
+            self._publish(j + self._delay, u, enabled, measured=j)
+
+    def _noise(self, j: int) -> list[float]:
+        """The measurement noise of step j (the core's, drawn a block at a time)."""
+        block, row = divmod(j, NOISE_BLOCK)
+        if block != self._noise_block:
+            std, seed = self._conditions.noise_std, self._conditions.noise_seed
+            noise = measurement_noise(seed=seed, std=std, first_step=block * NOISE_BLOCK, n_steps=NOISE_BLOCK)
+            self._noise_block, self._noise_rows = block, noise.tolist()
+        return self._noise_rows[row]
+
+    def _publish(self, k: int, u: float, enabled: bool, *, measured: int) -> None:
+        """Publish U_k (computed from the states measured at step ``measured``; -1: none) with the gains."""
         k1, k2, k3 = self._gains
-        enabled = self._enabled_at(k)
-        u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e) if enabled else 0.0
-        check_finite(self, "control input", k, (u,))
-        self._error_norm = math.hypot(xm - xs, ym - ys, zm - zs)
         msg = self._msg
-        msg.header.stamp = slave.header.stamp
-        msg.step, msg.t, msg.u, msg.enabled = k, slave.t, u, enabled
+        msg.step, msg.t, msg.u, msg.enabled = k, k * self._dt, u, enabled
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(k * self._dt * 1e9), 1_000_000_000)
         msg.k1, msg.k2, msg.k3 = k1, k2, k3
-        self._next_step = k + 1
         # Logged before publishing: a run counts as complete once its messages were received.
-        self._log.append(time.perf_counter(), k, u, enabled, k1, k2, k3)
+        self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
         self._pub.publish(msg)
 
     def destroy_node(self) -> None:

@@ -96,6 +96,7 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
         "damaged": bag.damaged or None,
         **_run_facts(run),
         "tss_after_enable": metrics.tss_after_enable(run),
+        "conditions": asdict(run.conditions),
         "threshold": threshold,
         "settling_time_s": settle,
         "settling_after_enable_s": None if settle is None or k_on is None else settle - k_on * run.dt,

@@ -70,21 +70,27 @@ def peak_error(run: Run) -> dict[str, float] | None:
 
 
 def offline_twin(run: Run) -> dict[str, float] | None:
-    """The offline simulator on the recorded schedule: its TSS and the largest state difference.
+    """The offline simulator on the recorded schedule and conditions: its TSS and the largest state difference.
 
-    The scheme is a map of the (master, slave) state, so the simulation starts
-    from the first recorded step's states (step 0 for a complete bag). Only for
-    one set of gains while enabled (the simulator holds the gains fixed); None otherwise.
+    The ideal scheme is a map of the (master, slave) state, so the simulation starts from the first recorded
+    step's states (step 0 for a complete bag); under a delay or noise it also needs the past and the step count,
+    so only a bag from step 0 has a twin then. Only for one set of gains while enabled (the simulator holds the
+    gains fixed); None otherwise.
     """
     i = enable_index(run)
-    if i is None or run.n_steps < 1:
+    if i is None or run.n_steps < 1 or (run.steps[0] != 0 and not run.conditions.is_ideal):
         return None
     active = run.gains[run.enabled]
     if len(active) == 0 or np.any(active != active[0]):
         return None
     k1, k2, k3 = (float(v) for v in active[0])
     scenario = Scenario.from_steps(
-        dt=run.dt, n_steps=run.n_steps, enable_step=i, master_x0=tuple(run.master[0]), slave_x0=tuple(run.slave[0])
+        dt=run.dt,
+        n_steps=run.n_steps,
+        enable_step=i,
+        master_x0=tuple(run.master[0]),
+        slave_x0=tuple(run.slave[0]),
+        conditions=run.conditions,
     )
     twin = simulate(scenario, Gains(k1=k1, k2=k2, k3=k3, b=scenario.params.b))
     difference = max(float(np.max(np.abs(twin.master - run.master))), float(np.max(np.abs(twin.slave - run.slave))))

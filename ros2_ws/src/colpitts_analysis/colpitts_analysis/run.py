@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 
 from colpitts_analysis.bag import Bag, BagError
+from colpitts_core.conditions import IDEAL, Conditions, InvalidConditionsError
+from colpitts_core.model import PAPER_PARAMS, ColpittsParams
 from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
@@ -19,6 +21,8 @@ from colpitts_graph.topics import (
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENTS_TOPIC,
+    RUN_PARAMETERS_TOPIC,
+    SLAVE_NODE,
     SLAVE_STATE_TOPIC,
     absolute_name,
 )
@@ -45,6 +49,7 @@ class Run:
     ``steps``, ``t`` have shape (N+1,); ``master``, ``slave`` (N+1, 3): the
     contiguous steps both oscillators have from the first one. ``control_*``
     have shape (M,), ``gains`` (M, 3): one row per /controller/u message.
+    ``conditions``: the loop's, from the nodes' parameters as the run started (``run_parameters``).
     """
 
     dt: float
@@ -57,6 +62,7 @@ class Run:
     enabled: np.ndarray
     gains: np.ndarray
     gain_events: list[GainEvent]
+    conditions: Conditions = IDEAL
     notes: list[str] = field(default_factory=list)
     duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
 
@@ -72,9 +78,10 @@ class Run:
 
     @property
     def enable_step(self) -> int | None:
-        """First step the controller computed with ``enabled`` true, or None."""
+        """The step k_on whose states gave the first input computed with the controller enabled (applied d steps
+        later, d the transport delay), or None."""
         on = np.flatnonzero(self.enabled)
-        return int(self.control_steps[on[0]]) if on.size else None
+        return int(self.control_steps[on[0]]) - self.conditions.delay_steps if on.size else None
 
     def gain_changes(self) -> list[dict[str, float]]:
         """Steps at which the (k1, k2, k3) used by the controller differ from the step before."""
@@ -130,6 +137,29 @@ def gain_events(bag: Bag) -> list[GainEvent]:
     return events
 
 
+def run_conditions(parameters: dict[str, dict[str, Any]], namespace: str) -> Conditions:
+    """The loop's conditions from the ring nodes' parameters (full node name -> {name: value}) as they started:
+    the controller's delay and noise, the slave's oscillator parameters (None if the master's, the nominal ones).
+
+    Raises
+    ------
+    BagError
+        If the recorded values are not admissible conditions.
+    """
+    controller = parameters.get(absolute_name(CONTROLLER_NODE, namespace), {})
+    slave = parameters.get(absolute_name(SLAVE_NODE, namespace), {})
+    try:
+        slave_params = ColpittsParams(*(slave.get(name, p) for name, p in zip("abcde", PAPER_PARAMS.as_tuple())))
+        return Conditions(
+            delay_steps=controller.get("delay_steps", 0),
+            slave_params=None if slave_params == PAPER_PARAMS else slave_params,
+            noise_std=controller.get("noise_std", 0.0),
+            noise_seed=controller.get("noise_seed", 0),
+        )
+    except (InvalidConditionsError, ValueError) as error:
+        raise BagError(f"the recorded node parameters are not a loop's conditions: {error}") from None
+
+
 def _has_messages(bag: Bag, topic: str) -> bool:
     return topic in bag.topics and bag.topics[topic].count > 0
 
@@ -150,6 +180,12 @@ def extract_run(bag: Bag) -> Run:
         notes.append(f"no {control_topic} messages: the controller's schedule is unknown")
     if _has_messages(bag, PARAMETER_EVENTS_TOPIC):
         topics.append(PARAMETER_EVENTS_TOPIC)
+    run_parameters_topic = graph_topic(bag, RUN_PARAMETERS_TOPIC)
+    if _has_messages(bag, run_parameters_topic):
+        topics.append(run_parameters_topic)
+    else:
+        notes.append(f"no {run_parameters_topic} messages: the loop's conditions are taken as ideal")
+    parameters: dict[str, dict[str, Any]] = {}
     states: dict[str, dict[int, tuple[float, float, float, float]]] = {master_topic: {}, slave_topic: {}}
     control: list[tuple[int, float, bool, float, float, float]] = []
     events: list[GainEvent] = []
@@ -158,6 +194,9 @@ def extract_run(bag: Bag) -> Run:
     for raw, m in bag.decoded(topics):
         if raw.topic == PARAMETER_EVENTS_TOPIC:
             events += _parameter_events(raw.log_time_ns, m, controller)
+            continue
+        if raw.topic == run_parameters_topic:
+            parameters[m.node] = {e.name: e.value for e in _parameter_events(raw.log_time_ns, m, m.node)}
             continue
         step = int(m.step)
         if raw.topic == control_topic:
@@ -194,6 +233,7 @@ def extract_run(bag: Bag) -> Run:
         enabled=np.array(columns[2], dtype=bool),
         gains=np.array(list(zip(columns[3], columns[4], columns[5], strict=True)), dtype=float).reshape(-1, 3),
         gain_events=events,
+        conditions=run_conditions(parameters, graph_namespace(bag)),
         notes=notes,
         duplicates=duplicates,
     )

@@ -2,7 +2,8 @@
 
 The bag looks like a recording of the node graph for the same schedule:
 /clock, /master/state, /slave/state and /controller/u per step, log time =
-sim time t_k. It lets the analysis verbs be used (and checked) on the
+sim time t_k, and the nodes' parameters that state the loop's conditions on
+run_parameters. It lets the analysis verbs be used (and checked) on the
 offline simulator's output, and gives the benchmarks a realistic message mix.
 """
 
@@ -11,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -20,9 +23,14 @@ from colpitts_graph.topics import (
     CLOCK_TYPE,
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
+    CONTROLLER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
+    PARAMETER_EVENT_TYPE,
     RING_QOS,
+    RUN_PARAMETERS_QOS,
+    RUN_PARAMETERS_TOPIC,
+    SLAVE_NODE,
     SLAVE_STATE_TOPIC,
     absolute_name,
     clock_topic,
@@ -38,6 +46,25 @@ _NS = 1_000_000_000
 def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> None:
     stamp = msg.clock if isinstance(msg, Clock) else msg.header.stamp
     stamp.sec, stamp.nanosec = divmod(nanoseconds, _NS)
+
+
+def _run_parameters(trajectory: Trajectory, namespace: str) -> list[ParameterEvent]:
+    """What the controller and the slave would have published on run_parameters for ``trajectory``'s conditions."""
+    scenario, conditions = trajectory.scenario, trajectory.scenario.conditions
+    controller = {
+        "delay_steps": conditions.delay_steps,
+        "noise_std": conditions.noise_std,
+        "noise_seed": conditions.noise_seed,
+        "enable_step": scenario.enable_step,
+    }
+    slave = dict(zip("abcde", scenario.slave_params.as_tuple()))
+    return [
+        ParameterEvent(
+            node=absolute_name(node, namespace),
+            new_parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()],
+        )
+        for node, values in ((CONTROLLER_NODE, controller), (SLAVE_NODE, slave))
+    ]
 
 
 def write_trajectory_bag(
@@ -57,18 +84,22 @@ def write_trajectory_bag(
     scenario, gains = trajectory.scenario, trajectory.gains
     n = scenario.n_steps if last_step is None else last_step
     clock = clock_topic(namespace)
-    master_topic, slave_topic, control_topic = (
-        absolute_name(name, namespace) for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC)
+    master_topic, slave_topic, control_topic, run_parameters_topic = (
+        absolute_name(name, namespace)
+        for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, RUN_PARAMETERS_TOPIC)
     )
     topics = {
         clock: (CLOCK_TYPE, CLOCK_QOS),
         master_topic: (OSCILLATOR_STATE_TYPE, RING_QOS),
         slave_topic: (OSCILLATOR_STATE_TYPE, RING_QOS),
         control_topic: (CONTROL_INPUT_TYPE, RING_QOS),
+        run_parameters_topic: (PARAMETER_EVENT_TYPE, RUN_PARAMETERS_QOS),
     }
     with BagWriter(bag_dir, options) as writer:
         for topic, (type_name, qos) in topics.items():
             writer.add_topic(topic, message_definition(type_name), offered_qos_profiles=[qos_dict(qos)])
+        for event in _run_parameters(trajectory, namespace):
+            writer.write(run_parameters_topic, serialize_message(event), log_time_ns=0, publish_time_ns=0)
         for k in range(n + 1):
             t_ns = round(k * scenario.dt * _NS)
             tick = Clock()
@@ -88,7 +119,7 @@ def write_trajectory_bag(
                     step=k,
                     t=k * scenario.dt,
                     u=float(trajectory.u[k]),
-                    enabled=k >= scenario.enable_step,
+                    enabled=k - scenario.conditions.delay_steps >= scenario.enable_step,
                     k1=gains.k1,
                     k2=gains.k2,
                     k3=gains.k3,

@@ -27,6 +27,21 @@ def _run_lines(run: dict[str, Any]) -> list[str]:
     return lines
 
 
+def conditions_text(conditions: dict[str, Any]) -> str:
+    """The loop's conditions (``Conditions`` as a dict) in a few words."""
+    slave = conditions["slave_params"]
+    parts = [
+        f"delay {conditions['delay_steps']} steps",
+        "slave on the nominal parameters"
+        if slave is None
+        else "slave " + ", ".join(f"{name} = {value:.6g}" for name, value in slave.items()),
+        "no noise"
+        if conditions["noise_std"] == 0.0
+        else f"noise sigma {conditions['noise_std']:.6g} (seed {conditions['noise_seed']})",
+    ]
+    return "; ".join(parts)
+
+
 def _events(events: list[dict[str, Any]]) -> list[str]:
     return [
         f"parameter {e['kind']:<7} t_log = {e['log_time_ns'] * 1e-9:.6g} s  {e['node']} {e['name']} = {e['value']}"
@@ -58,6 +73,7 @@ def format_report(data: dict[str, Any]) -> str:
     offline = data["offline"]
     lines = [f"bag           {data['bag']}", *_damaged(data), *_run_lines(data)]
     lines += [
+        f"conditions               {conditions_text(data['conditions'])}",
         f"TSS after enabling       {_num(data['tss_after_enable'], '.10g')}",
         f"settling time (|e| < {data['threshold']:g})  "
         + (

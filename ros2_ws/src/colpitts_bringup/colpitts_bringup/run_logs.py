@@ -45,9 +45,14 @@ def read_run(log_dir: Path, *, n_steps: int, dt: float, rtf: float) -> tuple[Run
     master = _read_all(log_dir, MASTER_NODE, n_steps + 1)
     slave = _read_all(log_dir, SLAVE_NODE, n_steps + 1)
     control = _read_all(log_dir, CONTROLLER_NODE, n_steps)
+    measured = control[control["measured"] >= 0]
+    delays = np.unique(measured["step"] - measured["measured"])
+    if len(delays) > 1:
+        raise IncompleteLogError(f"node {CONTROLLER_NODE} logged inputs with several delays ({delays.tolist()})")
     states = ("x", "y", "z")
     record = RunRecord(
         dt=dt,
+        delay_steps=int(delays[0]) if len(delays) else 0,
         master=np.stack([master[c] for c in states], axis=1),
         slave=np.stack([slave[c] for c in states], axis=1),
         u=control["u"].copy(),

@@ -19,10 +19,12 @@ from colpitts_core.cost import divergence_step, tss
 class RunRecord:
     """States and inputs published during a run of ``n_steps`` steps of ``dt``.
 
-    master, slave : (N+1, 3) states at t_k = k dt; u : (N,); enabled : (N,) bool; gains : (N, 3) (k1, k2, k3).
+    master, slave : (N+1, 3) states at t_k = k dt; u : (N,); enabled : (N,) bool (U_k is the law's); gains :
+    (N, 3) (k1, k2, k3); delay_steps : the transport delay d (U_k was computed from the states of step k - d).
     """
 
     dt: float
+    delay_steps: int
     master: np.ndarray
     slave: np.ndarray
     u: np.ndarray
@@ -48,9 +50,10 @@ def changes(values: np.ndarray) -> np.ndarray:
 
 
 def enable_step(record: RunRecord) -> int | None:
-    """The first step computed with the controller enabled, or None."""
+    """The step k_on whose states gave the first input computed with the controller enabled (that input is applied
+    d steps later), or None."""
     on = np.flatnonzero(record.enabled)
-    return int(on[0]) if on.size else None
+    return int(on[0]) - record.delay_steps if on.size else None
 
 
 def gains_timeline(record: RunRecord) -> list[dict]:
@@ -136,6 +139,7 @@ def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -
         "steps": record.n_steps,
         "dt": record.dt,
         "enable_step": k_on,
+        "delay_steps": record.delay_steps,
         "diverged_at_step": diverged,  # then the figures of the error are null: JSON has no inf or NaN
         "tss_after_enable": None
         if k_on is None or diverged is not None

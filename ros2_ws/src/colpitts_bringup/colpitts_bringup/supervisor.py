@@ -29,6 +29,7 @@ from colpitts_graph.topics import (
     PARAMETER_EVENTS_TOPIC,
     RECORDER_COUNTS_SERVICE,
     RECORDER_NODE,
+    RUN_PARAMETERS_TOPIC,
     SLAVE_NODE,
     SLAVE_START_SERVICE,
     SLAVE_STATE_TOPIC,
@@ -52,6 +53,7 @@ def expected_endpoints(*, recording: bool) -> dict[str, tuple[set[str], set[str]
     if recording:
         endpoints[CLOCK_TOPIC] = ({MASTER_NODE}, recorder)
         endpoints[PARAMETER_EVENTS_TOPIC] = ({CONTROLLER_NODE}, recorder)
+        endpoints[RUN_PARAMETERS_TOPIC] = (set(RING_NODES), recorder)
     return endpoints
 
 
@@ -136,4 +138,5 @@ class SupervisorNode(Node):
         0..N."""
         n = n_steps
         expected = {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
+        expected[RUN_PARAMETERS_TOPIC] = len(RING_NODES)
         return {self.resolve_topic_name(topic): count for topic, count in expected.items()}

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterEvent
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.logging import get_logger
@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import UNKNOWN_NODE_NAME, absolute_name
+from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
@@ -207,6 +207,17 @@ def program_name() -> str:
     return spec.name.removesuffix(".__main__") if spec is not None else Path(sys.argv[0]).name
 
 
+def publish_run_parameters(node: Node) -> None:
+    """Publish every parameter of ``node`` once on ``run_parameters`` (a ``ParameterEvent`` naming the node, all its
+    parameters as new ones), latched: a bag of the run then holds the values the run started with, which rclpy's
+    /parameter_events announced before any recorder was there. The node keeps the publisher, which serves late
+    joiners."""
+    publisher = node.create_publisher(ParameterEvent, RUN_PARAMETERS_TOPIC, RUN_PARAMETERS_QOS)
+    event = ParameterEvent(node=node.get_fully_qualified_name(), stamp=node.get_clock().now().to_msg())
+    event.new_parameters = [p.to_parameter_msg() for _, p in sorted(node.get_parameters_by_prefix("").items())]
+    publisher.publish(event)
+
+
 def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> int:
     """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
@@ -233,6 +244,7 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
         rclpy.try_shutdown()
         return BAD_PARAMETER_EXIT_STATUS
     for node in nodes:
+        publish_run_parameters(node)
         # Also warms the logging path up: a process's first log line took 31 ms here, a node's first 1 ms,
         # which in the middle of a real-time run (the controller's "enabled from step ...") is late steps.
         others = [other.get_name() for other in nodes if other is not node]

@@ -28,9 +28,19 @@ STATE_RECORD = np.dtype(
 published), on the pacer's clock; NaN where the node does not pace the run (the slave, or as fast as possible)."""
 
 CONTROL_RECORD = np.dtype(
-    [("published", "f8"), ("step", "i8"), ("u", "f8"), ("enabled", "?"), ("k1", "f8"), ("k2", "f8"), ("k3", "f8")]
+    [
+        ("published", "f8"),
+        ("step", "i8"),
+        ("measured", "i8"),
+        ("u", "f8"),
+        ("enabled", "?"),
+        ("k1", "f8"),
+        ("k2", "f8"),
+        ("k3", "f8"),
+    ]
 )
-"""A control input as published, with the gains it was computed with."""
+"""A control input U_k as published: the step j of the states it was computed from (k - j is the transport delay;
+-1 for the zeros sent before anything was measured), and the gains it was computed with."""
 
 BLOCK_RECORDS = 1024
 FLUSH_PERIOD_S = 0.1

@@ -37,6 +37,7 @@ CONTROL_TOPIC = "controller/u"
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
+RUN_PARAMETERS_TOPIC = "run_parameters"  # each ring node's parameters as it started (node_support.run)
 
 # Services (relative, like the topics).
 ENABLE_SERVICE = f"{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
@@ -105,6 +106,15 @@ DIAGNOSTICS_QOS = QoSProfile(
 )
 """QoS of /diagnostics: reliable, as diagnostics publishers are by default; 100 deep, ten seconds of heartbeats."""
 
+RUN_PARAMETERS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""QoS of run_parameters: latched (transient local, the last sample of each node's publisher), so that a recorder
+that joins after the nodes were made still gets every node's parameters; /parameter_events has the changes."""
+
 PARAMETER_EVENTS_QOS = qos_profile_parameter_events
 """rclpy's own /parameter_events profile (reliable, keep-last 1000, volatile)."""
 
@@ -114,5 +124,6 @@ RECORDED_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
     CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
     PARAMETER_EVENTS_TOPIC: (PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_QOS),
+    RUN_PARAMETERS_TOPIC: (PARAMETER_EVENT_TYPE, RUN_PARAMETERS_QOS),
 }
 """What a recorder subscribes to: topic -> (ROS type string, QoS of its subscription)."""

@@ -38,7 +38,7 @@ from typing import Any
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
@@ -166,8 +166,13 @@ class Recorder(Node):
         self._writer.add_topic(topic, self._definitions[topic], offered_qos_profiles=offered)
 
     def unmatched_topics(self) -> list[str]:
-        """The subscribed topics without a matched publisher yet."""
-        return [t for t, sub in self._by_topic.items() if sub.get_publisher_count() < 1]
+        """The subscribed topics without a matched publisher yet; a latched (transient local) topic is never
+        missing: its publishers keep their sample for whenever this node matches them."""
+        return [
+            topic
+            for topic, sub in self._by_topic.items()
+            if sub.get_publisher_count() < 1 and sub.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL
+        ]
 
     def _on_ready(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         missing = self.unmatched_topics()

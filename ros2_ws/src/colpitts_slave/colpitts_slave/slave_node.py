@@ -4,19 +4,24 @@ It holds S_k and advances it only with U_k, the control input computed for
 step k (held over [t_k, t_k+1], one RK4 step of the core), then publishes
 S_{k+1}. S_0 is published by the start service once the ring is connected.
 Each S_k goes to the publish log with its publish time; the heartbeat
-reports the last step published.
+reports the last step published. The slave circuit has its own parameters
+a, b, c, d, e (read-only, default the paper's): a slave off its nominal
+values by the components' tolerances (``colpitts_core.conditions``).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import astuple
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from colpitts_core.model import PAPER_PARAMS, SLAVE_X0
+from colpitts_core.conditions import Conditions
+from colpitts_core.model import PAPER_PARAMS, SLAVE_X0, ColpittsParams
 from colpitts_core.stepper import rk4_step
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
@@ -45,7 +50,7 @@ class SlaveNode(Node):
         self._step = 0
         self._started = False
         self._ignored = 0  # control inputs not for the current step (logged at most once a second)
-        self._params = PAPER_PARAMS.as_tuple()
+        self._params = self._declare_oscillator_parameters().as_tuple()
         self._pub = self.create_publisher(OscillatorState, SLAVE_STATE_TOPIC, RING_QOS)
         self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS)
         self.create_service(Trigger, "~/start", self.on_start)
@@ -54,6 +59,22 @@ class SlaveNode(Node):
         self._log = PublishLog(self, STATE_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {CONTROL_TOPIC: CONTROLLER_NODE})
+
+    def _declare_oscillator_parameters(self) -> ColpittsParams:
+        """Declare a, b, c, d, e (read-only) and return them, validated as a slave's (each > 0)."""
+        for name, default in zip("abcde", astuple(PAPER_PARAMS)):
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(
+                    description=f"Slave oscillator parameter {name} of eq. (1), > 0 (the paper's: {default}); the "
+                    "controller's law keeps the nominal ones.",
+                    floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)],
+                    read_only=True,
+                ),
+            )
+        params = ColpittsParams(*(self.get_parameter(name).value for name in "abcde"))
+        return Conditions(slave_params=params).slave_params
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Publish S_0 once every subscriber of /slave/state is matched; a clear refusal otherwise."""
