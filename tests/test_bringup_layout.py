@@ -110,8 +110,7 @@ def test_a_delayed_run_switches_on_at_the_step_whose_states_gave_the_first_enabl
     _logs(tmp_path, 6, delay=2)
     record, _ = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
     assert record.delay_steps == 2 and enable_step(record) == 0
-    summary = summarize(record, stats={}, layout="composed", bag=None)
-    assert (summary["enable_step"], summary["delay_steps"]) == (0, 2)
+    assert summarize(record, stats={}, layout="composed", bag=None)["enable_step"] == 0
 
 
 def test_read_run_refuses_a_log_with_a_missing_step(tmp_path):

@@ -30,6 +30,7 @@ pytestmark = pytest.mark.ros
 PAPER = Gains(k1=1.4077e-07, k3=2.4982)
 NODES = ("colpitts_master", "colpitts_slave", "backstepping_controller")
 LAYOUTS = ("composed", "separate")
+CONDITIONS_IN_PARAMS = Path(__file__).with_name("delay_in_params.yaml")
 
 
 def launch(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
@@ -263,6 +264,15 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
         (["--lead", "40"], "--lead < --window"),
         (["--layout", "bogus"], "invalid choice: 'bogus'"),
         (["--bogus"], "unrecognized arguments"),
+        (["--delay-steps", "-1"], "argument --delay-steps: must be >= 0, got -1"),
+        (["--delay-steps", "1.5"], "argument --delay-steps: not an integer: '1.5'"),
+        (["--delay-steps", "600", "--rate", "100", "--duration", "6", "--enable-at", "1"], "longer than the run"),
+        (["--noise-std", "-0.1"], "argument --noise-std: must be >= 0"),
+        (["--noise-std", "inf"], "argument --noise-std: must be finite"),
+        (["--slave-params", "30,0.8,-20,0.08,10"], "slave parameter c must be > 0, got -20.0"),
+        (["--slave-params", "30,0.8,nan,0.08,10"], "must be finite"),
+        (["--mismatch", "0.1", "--slave-params", "1,1,1,1,1"], "not allowed with argument"),
+        (["--params", str(CONDITIONS_IN_PARAMS)], "give the loop's conditions as --delay-steps"),
     ],
 )
 def test_bad_command_line_is_one_line_and_exit_2(args, message):

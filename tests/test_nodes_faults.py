@@ -8,7 +8,9 @@ import time
 
 import pytest
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from backstepping_controller.controller_node import ControllerNode
@@ -86,3 +88,32 @@ def test_a_parameter_the_node_does_not_have_is_named_not_ignored():
         controller.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize(
+    ("node_class", "override", "reason"),
+    [
+        (ControllerNode, "noise_std:=-1.0", "Parameter noise_std out of range Min: 0.0"),
+        (ControllerNode, "delay_steps:=-2", "Parameter delay_steps out of range. Min: 0"),
+        (SlaveNode, "c:=0.0", "slave parameter c must be > 0, got 0.0"),
+    ],
+)
+def test_bad_loop_conditions_are_refused_when_the_node_is_made(node_class, override, reason):
+    rclpy.init(args=["--ros-args", "-p", override])
+    try:
+        with pytest.raises((ValueError, ParameterException), match=re.escape(reason)):
+            node_class()
+    finally:
+        rclpy.shutdown()
+
+
+def test_the_loop_conditions_cannot_change_during_a_run(context):
+    controller, slave = ControllerNode(), SlaveNode()
+    try:
+        for node, name, value in ((controller, "delay_steps", 3), (controller, "noise_std", 0.5), (slave, "c", 21.0)):
+            [result] = node.set_parameters([Parameter(name, value=value)])
+            assert not result.successful and result.reason == f"Trying to set a read-only parameter: {name}."
+        assert controller.get_parameter("delay_steps").value == 0 and slave.get_parameter("c").value == 20.0
+    finally:
+        controller.destroy_node()
+        slave.destroy_node()

@@ -19,6 +19,7 @@ from colpitts_analysis import metrics
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_analysis.figures import write_figures
 from colpitts_analysis.run import Run, extract_run, gain_events, graph_topic
+from colpitts_core.condition_options import conditions_record
 from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
 
 
@@ -96,7 +97,7 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
         "damaged": bag.damaged or None,
         **_run_facts(run),
         "tss_after_enable": metrics.tss_after_enable(run),
-        "conditions": asdict(run.conditions),
+        "conditions": conditions_record(run.conditions, dt=run.dt),
         "threshold": threshold,
         "settling_time_s": settle,
         "settling_after_enable_s": None if settle is None or k_on is None else settle - k_on * run.dt,

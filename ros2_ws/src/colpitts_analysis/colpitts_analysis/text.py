@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from colpitts_core.condition_options import conditions_text
+
 
 def _num(value: Any, fmt: str = ".6g") -> str:
     return "-" if value is None else format(value, fmt)
@@ -25,21 +27,6 @@ def _run_lines(run: dict[str, Any]) -> list[str]:
     ]
     lines += [f"note: {n}" for n in run["notes"]]
     return lines
-
-
-def conditions_text(conditions: dict[str, Any]) -> str:
-    """The loop's conditions (``Conditions`` as a dict) in a few words."""
-    slave = conditions["slave_params"]
-    parts = [
-        f"delay {conditions['delay_steps']} steps",
-        "slave on the nominal parameters"
-        if slave is None
-        else "slave " + ", ".join(f"{name} = {value:.6g}" for name, value in slave.items()),
-        "no noise"
-        if conditions["noise_std"] == 0.0
-        else f"noise sigma {conditions['noise_std']:.6g} (seed {conditions['noise_seed']})",
-    ]
-    return "; ".join(parts)
 
 
 def _events(events: list[dict[str, Any]]) -> list[str]:
@@ -73,7 +60,7 @@ def format_report(data: dict[str, Any]) -> str:
     offline = data["offline"]
     lines = [f"bag           {data['bag']}", *_damaged(data), *_run_lines(data)]
     lines += [
-        f"conditions               {conditions_text(data['conditions'])}",
+        conditions_text(data["conditions"]),
         f"TSS after enabling       {_num(data['tss_after_enable'], '.10g')}",
         f"settling time (|e| < {data['threshold']:g})  "
         + (

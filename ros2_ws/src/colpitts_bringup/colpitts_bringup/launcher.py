@@ -19,6 +19,7 @@ last; read the nodes' publish logs and print the summary.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 import os
@@ -44,6 +45,8 @@ from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import format_text, save_states, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode, expected_endpoints
 from colpitts_core.cli_support import USAGE_ERROR, ArgumentParser, finite_float, positive_int, run
+from colpitts_core.condition_options import add_condition_options, conditions_record, with_conditions
+from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.cost import divergence_message
 from colpitts_core.scenario import Scenario
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, RATE_RANGE_HZ
@@ -135,6 +138,14 @@ def refuse_if_domain_in_use(node: SupervisorNode, *, own: set[str]) -> None:
 
 
 WILDCARD_NODES = ("/**", "**")  # rcl's "every node" keys of a --params-file
+# The loop's conditions are the launcher's options (--delay-steps, ...), not --params entries: the summary states
+# them and a run must be the scenario they describe.
+CONDITION_OPTIONS = {
+    "delay_steps": "--delay-steps",
+    "noise_std": "--noise-std",
+    "noise_seed": "--noise-seed",
+    **dict.fromkeys("abcde", "--slave-params or --mismatch"),
+}
 
 
 def check_namespace(text: str) -> str:
@@ -181,6 +192,12 @@ def check_params_file(path: str, *, namespace: str = "/") -> dict:
             raise ValueError(f"--params: {path} names node {name!r}, which is not in the graph ({graph})")
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise ValueError(f"--params: {path}: node {name!r} needs a ros__parameters mapping")
+        for parameter in section["ros__parameters"]:
+            if parameter in CONDITION_OPTIONS:
+                raise ValueError(
+                    f"--params: {path} sets {parameter!r} of node {name!r}: give the loop's conditions as "
+                    f"{CONDITION_OPTIONS[parameter]}"
+                )
     return document
 
 
@@ -201,6 +218,7 @@ class RunConfig:
     record_dir: str | None = None
     master_x0: tuple[float, ...] | None = None
     slave_x0: tuple[float, ...] | None = None
+    conditions: Conditions = IDEAL
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -224,14 +242,18 @@ class RunConfig:
 
     @property
     def scenario(self) -> Scenario:
-        return Scenario(dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at)
+        return Scenario(
+            dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at, conditions=self.conditions
+        )
 
 
 def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
     """The ring nodes' parameters as a ``--params-file`` document, keyed by the nodes' full names.
 
     Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its
-    publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step.
+    publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step. The loop's
+    conditions go to the nodes that realise them: the delay and the noise to the controller, the slave's own
+    parameters to the slave.
     """
     endpoints = expected_endpoints(recording=config.record_dir is not None)
     scenario = config.scenario
@@ -248,8 +270,16 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
 
     master = parameters(MASTER_NODE, MASTER_STATE_TOPIC, config.master_x0)
     master |= {"rtf": float(config.rtf), "steps": scenario.n_steps, "window": config.window, "lead": config.lead}
+    conditions = config.conditions
     slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0)
-    controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {"enable_step": scenario.enable_step}
+    if conditions.slave_params is not None:
+        slave |= dict(zip("abcde", conditions.slave_params.as_tuple()))
+    controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {
+        "enable_step": scenario.enable_step,
+        "delay_steps": conditions.delay_steps,
+        "noise_std": conditions.noise_std,
+        "noise_seed": conditions.noise_seed,
+    }
     by_node = {MASTER_NODE: master, SLAVE_NODE: slave, CONTROLLER_NODE: controller}
     return {absolute_name(node, config.namespace): {"ros__parameters": values} for node, values in by_node.items()}
 
@@ -539,7 +569,8 @@ def launch(
     if save_path is not None:
         save_states(save_path, record)
     bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
-    summary = summarize(record, stats=stats, layout=config.layout, bag=bag) | {"namespace": config.namespace}
+    summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
+    summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
     summary["enable_response"] = run.enable_message
     return 0, summary, None
 
@@ -593,6 +624,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     )
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
+    add_condition_options(parser)
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     args = parser.parse_args(argv)
@@ -625,6 +657,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         master_x0=args.master_x0,
         slave_x0=args.slave_x0,
     )
+    config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
     return config, args.json, args.save_states
 
 

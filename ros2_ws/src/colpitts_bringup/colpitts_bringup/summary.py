@@ -139,7 +139,6 @@ def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -
         "steps": record.n_steps,
         "dt": record.dt,
         "enable_step": k_on,
-        "delay_steps": record.delay_steps,
         "diverged_at_step": diverged,  # then the figures of the error are null: JSON has no inf or NaN
         "tss_after_enable": None
         if k_on is None or diverged is not None

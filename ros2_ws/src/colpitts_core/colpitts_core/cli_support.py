@@ -49,6 +49,29 @@ def positive_int(text: str) -> int:
     return value
 
 
+def int_at_least(minimum: int):
+    """argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def non_negative_finite(text: str) -> float:
+    """argparse type: a finite float >= 0."""
+    value = finite_float(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
 def output_file(text: str) -> Path:
     """argparse type: a file to write, so not an existing directory (checked before any work is done)."""
     path = Path(text)

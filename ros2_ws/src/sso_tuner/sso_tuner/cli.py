@@ -10,7 +10,6 @@ in a directory.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -25,17 +24,17 @@ from colpitts_core.cli_support import (
     ArgumentParser,
     UsageError,
     finite_float,
+    int_at_least,
     output_directory,
     output_file,
     positive_int,
     run,
 )
 from colpitts_core.closed_form import tss_closed_form
-from colpitts_core.conditions import Conditions, InvalidConditionsError, with_mismatch
+from colpitts_core.condition_options import add_condition_options, conditions_record, conditions_text, with_conditions
 from colpitts_core.cost import divergence_message, divergence_step
 from colpitts_core.gains import Gains
 from colpitts_core.margin import DEFAULT_THRESHOLD, delay_margin
-from colpitts_core.model import ColpittsParams
 from colpitts_core.optimize import InvalidBoundsError, gain_bounds
 from colpitts_core.optimize.bounds import DEFAULT_K1_BOUNDS, DEFAULT_K3_BOUNDS
 from colpitts_core.scenario import InvalidScenarioError, Scenario
@@ -63,129 +62,6 @@ def scenario_from(args) -> Scenario:
         return Scenario(dt=args.dt, t_final=args.t_final, enable_at=args.enable_at)
     except InvalidScenarioError as error:
         raise UsageError(f"--dt/--t-final/--enable-at: {error}") from None
-
-
-def _comma_floats(text: str, counts: tuple[int, ...]) -> tuple[float, ...]:
-    values = tuple(finite_float(part) for part in text.split(","))
-    if len(values) not in counts:
-        raise argparse.ArgumentTypeError(
-            f"needs {' or '.join(map(str, counts))} comma-separated values, got {len(values)} in {text!r}"
-        )
-    return values
-
-
-def slave_parameters(text: str) -> tuple[float, ...]:
-    """argparse type: the slave's a,b,c,d,e, each finite and > 0."""
-    values = _comma_floats(text, (5,))
-    for name, value in zip("abcde", values):
-        if not value > 0.0:
-            raise argparse.ArgumentTypeError(f"slave parameter {name} must be > 0, got {value!r}")
-    return values
-
-
-def mismatch(text: str) -> tuple[float, ...]:
-    """argparse type: relative deviations r of a..e, one for all or five, each finite and > -1 (parameter > 0)."""
-    values = _comma_floats(text, (1, 5))
-    for value in values:
-        if not value > -1.0:
-            raise argparse.ArgumentTypeError(f"a relative deviation must be > -1 (parameters stay > 0), got {value!r}")
-    return values * 5 if len(values) == 1 else values
-
-
-def add_condition_options(parser: ArgumentParser, *, delay: bool = True) -> None:
-    """The loop's conditions (``colpitts_core.conditions``); defaults: the ideal loop."""
-    if delay:
-        parser.add_argument(
-            "--delay-steps",
-            type=int_at_least(0),
-            default=0,
-            help="transport delay d in steps: U_k = law(states at k - d) (default 0)",
-        )
-    slave = parser.add_mutually_exclusive_group()
-    slave.add_argument(
-        "--slave-params",
-        type=slave_parameters,
-        metavar="A,B,C,D,E",
-        help="the slave's own oscillator parameters, each > 0 (default: the master's)",
-    )
-    slave.add_argument(
-        "--mismatch",
-        type=mismatch,
-        metavar="R[,R,R,R,R]",
-        help="slave parameters (1 + r) times the master's: one r for all of a..e, or five (e.g. 0.05 = 5 %%)",
-    )
-    parser.add_argument(
-        "--noise-std", type=non_negative_finite, default=0.0, help="sigma of the measurement noise (default 0)"
-    )
-    parser.add_argument(
-        "--noise-seed", type=int_at_least(0), default=0, help="seed of the measurement noise, >= 0 (default 0)"
-    )
-
-
-def with_conditions(scenario: Scenario, args) -> Scenario:
-    """``scenario`` under the conditions of the options; a delay longer than the run names ``--delay-steps``."""
-    slave = None
-    if args.slave_params is not None:
-        slave = ColpittsParams(*args.slave_params)
-    elif args.mismatch is not None:
-        slave = with_mismatch(scenario.params, args.mismatch)
-    delay = getattr(args, "delay_steps", 0)
-    try:
-        conditions = Conditions(
-            delay_steps=delay, slave_params=slave, noise_std=args.noise_std, noise_seed=args.noise_seed
-        )
-    except InvalidConditionsError as error:
-        raise UsageError(f"--slave-params/--mismatch: {error}") from None
-    try:
-        return dataclasses.replace(scenario, conditions=conditions)
-    except InvalidScenarioError as error:
-        raise UsageError(f"--delay-steps: {error}") from None
-
-
-def conditions_record(scenario: Scenario) -> dict:
-    """The conditions of a scenario as JSON: the delay in steps and ms, the slave's parameters, the noise."""
-    conditions = scenario.conditions
-    slave = conditions.slave_params
-    return {
-        "delay_steps": conditions.delay_steps,
-        "delay_ms": conditions.delay_steps * (scenario.dt * 1000.0),
-        "slave_params": None if slave is None else dataclasses.asdict(slave),
-        "noise_std": conditions.noise_std,
-        "noise_seed": conditions.noise_seed,
-    }
-
-
-def conditions_text(scenario: Scenario, *, delay: bool = True) -> str:
-    """One line saying the conditions of a scenario (without its delay if not ``delay``: a margin sweeps it)."""
-    conditions = scenario.conditions
-    if conditions.is_ideal:
-        return "conditions: ideal loop (no delay, slave on the master's parameters, no noise)"
-    slave = conditions.slave_params
-    parts = [f"delay {conditions.delay_steps} steps ({conditions.delay_steps * (scenario.dt * 1000.0):g} ms)"] * delay
-    parts += [
-        "slave on the master's parameters"
-        if slave is None
-        else "slave " + ", ".join(f"{name} = {value:g}" for name, value in dataclasses.asdict(slave).items()),
-        "no noise"
-        if conditions.noise_std == 0.0
-        else f"noise sigma {conditions.noise_std:g} (seed {conditions.noise_seed})",
-    ]
-    return "conditions: " + "; ".join(parts)
-
-
-def int_at_least(minimum: int):
-    """argparse type: an integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
-        return value
-
-    return parse
 
 
 def add_tuning_options(parser: ArgumentParser, *, seed_help: str) -> None:
@@ -247,7 +123,7 @@ def evaluate(args) -> int:
         "dt": scenario.dt,
         "t_final": scenario.t_final,
         "enable_at": scenario.enable_at,
-        "conditions": conditions_record(scenario),
+        "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
     }
     if scenario.enable_step == 0 and scenario.conditions.is_ideal:
         # Controlled from t = 0 in the ideal loop: the error starts at the initial-condition difference and is linear.
@@ -263,7 +139,7 @@ def evaluate(args) -> int:
             f"TSS = {value:.10g}  (k1 = {gains.k1:g}, k3 = {gains.k3:g}, dt = {scenario.dt:g} s, "
             f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)"
         )
-        print(conditions_text(scenario))
+        print(conditions_text(conditions_record(scenario.conditions, dt=scenario.dt)))
         if "tss_closed_form" in result:
             print(f"continuous-time closed form: {result['tss_closed_form']:.10g}")
     return 0
@@ -291,7 +167,7 @@ def margin_command(args) -> int:
         "dt": scenario.dt,
         "t_final": scenario.t_final,
         "enable_at": scenario.enable_at,
-        "conditions": conditions_record(scenario),
+        "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
     }
     if args.json:
         print(json.dumps(result, allow_nan=False))
@@ -308,7 +184,7 @@ def margin_command(args) -> int:
         f"(k1 = {gains.k1:g}, k3 = {gains.k3:g}, dt = {scenario.dt:g} s, t_final = {scenario.t_final:g} s, "
         f"synchronised: RMS error over the last second <= {margin.threshold:g})"
     )
-    print(conditions_text(scenario, delay=False))
+    print(conditions_text(conditions_record(scenario.conditions, dt=scenario.dt), delay=False))
     return 0
 
 
@@ -438,14 +314,6 @@ def positive_finite(text: str) -> float:
     value = finite_float(text)
     if not value > 0.0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
-
-def non_negative_finite(text: str) -> float:
-    """argparse type: a finite float >= 0."""
-    value = finite_float(text)
-    if not value >= 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
     return value
 
 
