@@ -58,9 +58,9 @@ class Feeder(Node):
                 msg = OscillatorState(step=k, t=k * 1e-3, x=x * k, y=0.5, z=0.25)
                 msg.header.stamp = clock.clock
                 self.pubs[topic].publish(msg)
-            self.pubs[CONTROL_TOPIC].publish(
-                ControlInput(step=k, t=k * 1e-3, u=0.1 * k, enabled=k >= n // 2, k1=0.0, k3=2.5)
-            )
+            control = ControlInput(step=k, t=k * 1e-3, u=0.1 * k, enabled=k >= n // 2, k1=0.0, k3=2.5)
+            control.header.stamp = clock.clock
+            self.pubs[CONTROL_TOPIC].publish(control)
         for publisher in self.pubs.values():
             assert publisher.wait_for_all_acked(Duration(seconds=20))
 
@@ -152,13 +152,17 @@ def test_both_readers_agree_with_what_was_published(recorded):
     assert summary.statistics.message_count == read_metadata(recorded).message_count
 
 
-def test_log_times_follow_sim_time_and_publish_times_the_wall_clock(recorded):
-    clock_ns = {k * 1_000_000 for k in range(N)} | {0}
+def test_log_times_are_the_stamps_and_publish_times_the_wall_clock(recorded):
     path = recorded / read_metadata(recorded).relative_file_paths[0]
     now = time.time_ns()
-    for message in read_ros2_messages(str(path), topics=["/master/state"]):
-        assert message.log_time_ns in clock_ns  # the latest /clock the recorder had seen
+    counts = dict.fromkeys(TOPICS, 0)
+    for message in read_ros2_messages(str(path), topics=list(TOPICS)):
+        stamp = message.ros_msg.clock if message.channel.topic == "/clock" else message.ros_msg.header.stamp
+        # The recorder takes a topic's messages in bursts: the latest /clock would be another step's time.
+        assert message.log_time_ns == stamp.sec * 10**9 + stamp.nanosec, message.channel.topic
         assert abs(message.publish_time_ns - now) < 3600 * 10**9  # a DDS source timestamp
+        counts[message.channel.topic] += 1
+    assert counts == dict.fromkeys(TOPICS, N)
 
 
 def test_sigterm_finishes_the_bag_too(ros, tmp_path):

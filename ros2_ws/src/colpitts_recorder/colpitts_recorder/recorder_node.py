@@ -2,13 +2,18 @@
 
 Subscriptions are ``raw=True`` (the CDR bytes as they arrived, never decoded
 and re-encoded), reliable with the graph's depth (colpitts_graph.topics).
-Timestamps follow rosbag2's recorder (rosbag2_transport, Jazzy): on sim time
-(the default here, as the graph runs on /clock) the log time is the node
-clock's ``now()`` - the latest /clock seen - and without it the middleware's
-reception time; the publish time is the middleware's source timestamp (the
-publisher's wall clock) either way. The sim clock is read from the /clock
-messages this node records (the value rclpy's time source would set), so
-/clock is not taken and decoded a second time by a time-source subscription. A topic's channel is
+Log times are sim time (the graph runs on /clock), so that every topic of one
+step shares one log time and a player by log time (Foxglove, ``play``) shows
+master, slave and U of a step together: a stamped message (a ``std_msgs/Header``
+first) is logged at its header stamp, /clock at its own time, and an unstamped
+one (parameter events, run_parameters) at the latest /clock received. rosbag2's
+recorder would log everything at the node clock's ``now()``, the latest /clock,
+which put a master state and the slave state of its step up to 1.5 s of sim
+time apart in as-fast-as-possible runs (the master runs ahead). With
+``use_sim_time=False`` the log time is the middleware's reception time. The
+publish time is the middleware's source timestamp (the publisher's wall clock)
+either way. The times are read from the serialized messages (``leading_time_ns``),
+so /clock is not taken and decoded a second time by a time-source subscription. A topic's channel is
 created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
@@ -62,11 +67,18 @@ def message_class(type_name: str) -> type:
         raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
 
 
-def clock_nanoseconds(data: bytes) -> int:
-    """The time in a serialized rosgraph_msgs/msg/Clock: CDR header, then int32 sec, uint32 nanosec."""
+def leading_time_ns(data: bytes) -> int:
+    """The builtin_interfaces/Time a serialized message begins with (rosgraph_msgs/msg/Clock's ``clock``, a
+    stamped message's ``header.stamp``): CDR encapsulation header, then int32 sec, uint32 nanosec."""
     order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
     sec, nanosec = struct.unpack_from(f"{order}iI", data, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def is_stamped(message_type: type) -> bool:
+    """Whether messages of ``message_type`` begin with a ``std_msgs/Header`` (so ``leading_time_ns`` is its stamp)."""
+    fields = message_type.get_fields_and_field_types()
+    return next(iter(fields.values()), None) == "std_msgs/Header"
 
 
 def keep_all(qos: QoSProfile) -> QoSProfile:
@@ -104,6 +116,7 @@ class Recorder(Node):
         self._sim_time = use_sim_time
         self._sim_now_ns = 0  # the latest /clock, as a sim-time node clock would read it
         self._definitions: dict[str, MessageDefinition] = {}
+        self._stamped: set[str] = set()  # topics logged at their messages' header stamp
         self._by_topic: dict[str, Subscription] = {}
         self.last_message_time = time.monotonic()
         # Keyed by the full name (in the node's namespace, after remapping): what the bag and ~/counts say.
@@ -111,8 +124,11 @@ class Recorder(Node):
         for name, (type_name, qos) in (topics or RECORDED_TOPICS).items():
             topic = self.resolve_topic_name(name)
             self._definitions[topic] = message_definition(type_name)
+            message_type = message_class(type_name)
+            if is_stamped(message_type):
+                self._stamped.add(topic)
             self._by_topic[topic] = self.create_subscription(
-                message_class(type_name), topic, partial(self._on_message, topic), keep_all(qos), raw=True
+                message_type, topic, partial(self._on_message, topic), keep_all(qos), raw=True
             )
         # Graph discovery (what a launcher sees) runs ahead of DDS matching: a publisher may be listed
         # before its messages reach this node. ~/ready answers true once every subscription is matched.
@@ -141,8 +157,13 @@ class Recorder(Node):
             self._add_channel(topic)
             self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
         if topic == self._clock_topic:
-            self._sim_now_ns = clock_nanoseconds(data)
-        log_time = self._sim_now_ns if self._sim_time else info["received_timestamp"]
+            self._sim_now_ns = leading_time_ns(data)
+        if not self._sim_time:
+            log_time = info["received_timestamp"]
+        elif topic in self._stamped:
+            log_time = leading_time_ns(data)
+        else:
+            log_time = self._sim_now_ns
         sequence = info.get("publication_sequence_number", 0)
         self._writer.write(
             topic,
