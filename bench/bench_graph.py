@@ -6,7 +6,11 @@ between), both on CLOCK_MONOTONIC; a step is late (an overrun) when S_{k+1} is
 published after t0 + (k + 1) h; an episode is a run of consecutive late steps.
 In real time the master releases M_k ``lead`` (default 10) steps before t_k. "wall" is
 the launcher's whole run, start-up and shutdown included (what ``make demo``
-takes).
+takes). With a transport delay d >= 1 the slave may publish S_{k+1} before M_k is
+released (it needs M_{k-d} only), so a latency can be negative.
+
+``python bench/bench_graph.py NAME-SUBSTRING ...`` runs only the rows whose name
+contains one of the substrings.
 
 With ``COLPITTS_BASELINE=DIR`` (a checkout of an earlier commit, built), the
 same runs of that tree's launcher are measured in the same session, as rows
@@ -35,6 +39,10 @@ RUNS = [
     ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 0.5 % late"),
     ("separate, 1 kHz, 20 s", ["--layout", "separate", *REAL_TIME_20], "better than baseline"),
     ("baseline, 1 kHz, 20 s", REAL_TIME_20, "-"),
+    # A transport delay of 2 steps lets the ring pipeline (the slave needs U_k = law(M_{k-2}, S_{k-2})).
+    ("separate, as fast as possible, d = 2", ["--layout", "separate", *AFAP, "--delay-steps", "2"], "-"),
+    ("separate, 1 kHz, 20 s, d = 2", ["--layout", "separate", *REAL_TIME_20, "--delay-steps", "2"], "<< late of d = 0"),
+    ("composed, 1 kHz, 20 s, d = 2", ["--layout", "composed", *REAL_TIME_20, "--delay-steps", "2"], "-"),
     # The baseline's lead (2), to tell the lead's share from the rest.
     ("composed, 1 kHz, 20 s, lead 2", ["--layout", "composed", *REAL_TIME_20, "--lead", "2"], "-"),
     ("separate, 1 kHz, 20 s, lead 2", ["--layout", "separate", *REAL_TIME_20, "--lead", "2"], "-"),
@@ -78,8 +86,11 @@ def main() -> None:
         f"{'run':<34} {'steps/s':>8} {'late':>6} {'late %':>7} {'episodes':>8} {'worst ms':>8} {'caught up':>9} "
         f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7}  target"
     )
+    chosen = sys.argv[1:]
     with TemporaryDirectory(prefix="bench_graph_") as tmp:
         for name, args, target in RUNS:
+            if chosen and not any(part in name for part in chosen):
+                continue
             s = launch(name, args, Path(tmp))
             if s is None:
                 print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")

@@ -137,6 +137,11 @@ def _slave_signalled(log: Path, layout: str, sig: signal.Signals):
     finally:
         if launcher.poll() is None:
             launcher.kill()
+            # A node stopped by SIGSTOP keeps the SIGTERM of its parent's death pending, and a peer of a stopped
+            # participant was seen to hang in its DDS shutdown: leave no process of a failed test behind.
+            for pid in children:
+                if alive(pid):
+                    os.kill(pid, signal.SIGKILL)
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
