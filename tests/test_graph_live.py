@@ -180,9 +180,9 @@ def test_invalid_gains_are_rejected_with_a_reason_and_previous_kept(live):
 
 def test_enable_twice_disable_and_reenable(live):
     actions, summary, states = live
-    assert not actions["enable_again"].success and "already enabled" in actions["enable_again"].message
+    assert actions["enable_again"].success and "already enabled; nothing changed" in actions["enable_again"].message
     assert actions["disable"].success and "disabled from step" in actions["disable"].message
-    assert not actions["disable_again"].success and "already disabled" in actions["disable_again"].message
+    assert actions["disable_again"].success and "already disabled; nothing changed" in actions["disable_again"].message
     assert actions["reenable"].success
     off, on = _step(actions["disable"].message), _step(actions["reenable"].message)
     assert on < summary["steps"] - 100, "the run ended before the checks were done (machine too loaded?)"
@@ -211,7 +211,7 @@ def test_enable_before_the_graph_is_connected_is_answered():
             rclpy.spin_until_future_complete(node, future, timeout_sec=30)
             responses.append(future.result())
         assert responses[0].success and "enabled from step 0" in responses[0].message
-        assert not responses[1].success and "already enabled" in responses[1].message
+        assert responses[1].success and "already enabled; nothing changed" in responses[1].message
         assert controller.poll() is None  # still alive, no crash
     finally:
         node.destroy_node()

@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/OscillatorState.msg"
   "msg/ControlInput.msg"
+  "msg/SyncError.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -2,7 +2,8 @@
 
 It pairs M_k and S_k by step index (the master runs ahead, so master states
 wait in a buffer), computes U_k with the core's control law and the current
-gains (0 while disabled) and publishes it on /controller/u. Enabling (service
+gains (0 while disabled) and publishes it on /controller/u, and the error
+e_k = M_k - S_k on sync_error (while it has subscribers). Enabling (service
 ``~/enable``, std_srvs/SetBool) and gain changes (parameters k1, k2, k3,
 validated together by the core's ``check_gains``) take effect from the next
 step the controller computes; both run on the executor thread between steps,
@@ -47,7 +48,10 @@ from colpitts_graph.node_support import (
     declare_min_subscribers,
     declare_step_size,
     run,
+    set_stamp,
+    steady_timer,
 )
+from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.publish_log import CONTROL_RECORD, PublishLog
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
@@ -58,14 +62,18 @@ from colpitts_graph.topics import (
     RING_QOS,
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
+    SYNC_ERROR_TOPIC,
 )
-from colpitts_msgs.msg import ControlInput, OscillatorState
+from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
 
 # The paper's best SSO gains (Table 1).
 PAPER_GAINS = {"k1": 1.4077e-07, "k2": 0.0, "k3": 2.4982}
 # An upper end for k3's advertised range: FloatingPointRange needs one; the law itself only needs k3 >= 0.
 K3_MAX = 1e6
 CONNECT_POLL_S = 0.005
+# How often the controller looks whether sync_error has subscribers: publishing it costs 8 us a step with nobody
+# listening (most of it rclpy's message conversion), 8 % of a step as fast as possible; looking costs 1 us.
+LISTENER_CHECK_PERIOD_S = 0.1
 
 _DESCRIPTIONS = {
     "k1": f"Backstepping gain k1 (section 3), 0 <= k1 < b = {PAPER_PARAMS.b}; applied from the next step.",
@@ -76,10 +84,14 @@ _RANGES = {"k1": (0.0, PAPER_PARAMS.b), "k2": (0.0, 0.0), "k3": (0.0, K3_MAX)}
 
 
 def enable_response(*, enable: bool, enabled: bool, next_step: int, dt: float) -> tuple[bool, str]:
-    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed."""
+    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed.
+
+    Asking for the state the controller already has succeeds and changes nothing, as ROS services that set a
+    state usually answer (a script that enables twice is not failing); the message says so.
+    """
     verb = "enabled" if enable else "disabled"
     if enable == enabled:
-        return False, f"already {verb}; nothing changed (next step {next_step})"
+        return True, f"already {verb}; nothing changed (next step {next_step})"
     return True, f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
 
 
@@ -87,7 +99,8 @@ class ControllerNode(Node):
     """U_k = control_input(M_k, S_k; k1, k3) when enabled, else 0, published on /controller/u."""
 
     def __init__(self) -> None:
-        super().__init__(CONTROLLER_NODE)
+        super().__init__(CONTROLLER_NODE, start_parameter_services=False)
+        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
         self._dt = declare_step_size(self)
         for name, default in PAPER_GAINS.items():
             low, high = _RANGES[name]
@@ -114,6 +127,9 @@ class ControllerNode(Node):
         self._delay = self._conditions.delay_steps
         self._noise_block, self._noise_rows = -1, []  # the block of measurement noise in use, as builtin floats
         self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
+        self._sync_min_subscribers = declare_min_subscribers(
+            self, SYNC_ERROR_TOPIC, name="sync_error_min_subscribers", default=0
+        )
         self._connected = False  # until /controller/u has its subscribers matched
         # While U_0 waits for those matches: when to check again (perf_counter s; None = not waiting). A fixed
         # time, not "now + poll": the spinner calls on_deadline only once the time it was given has passed.
@@ -134,11 +150,16 @@ class ControllerNode(Node):
         self._masters: dict[int, tuple[float, float, float]] = {}
         self._slaves: dict[int, tuple[float, float, float]] = {}  # S_j .. S_{j+d}: the slave runs up to d ahead
         self._pub = self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
+        self._sync_pub = self.create_publisher(SyncError, SYNC_ERROR_TOPIC, RING_QOS)
+        self._sync_listened = False  # whether sync_error has subscribers (looked at every LISTENER_CHECK_PERIOD_S)
+        steady_timer(self, LISTENER_CHECK_PERIOD_S, self._look_for_listeners)
         self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS)
         self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
         self.create_service(SetBool, "~/enable", self.on_enable)
         self._msg = ControlInput()
         self._msg.header.frame_id = "controller"
+        self._sync_msg = SyncError()
+        self._sync_msg.header.frame_id = "controller"
         self._log = PublishLog(self, CONTROL_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE})
@@ -259,17 +280,22 @@ class ControllerNode(Node):
                 self._heartbeat.publish()  # at once: the caller may be waiting to hear that the ring is here
                 return
             if not self._connected:
-                if connection_gap(self, self._pub, min_subscribers=self._min_subscribers) is not None:
+                gap = connection_gap(self, self._pub, min_subscribers=self._min_subscribers) or connection_gap(
+                    self, self._sync_pub, min_subscribers=self._sync_min_subscribers
+                )
+                if gap is not None:
                     self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
                     return
                 self._connected = True
+                self._look_for_listeners()
                 for k in range(self._delay):  # nothing measured arrives before step d
                     self._publish(k, 0.0, False, measured=-1)
             xm, ym, zm = self._masters.pop(j)
             xs, ys, zs = self._slaves.pop(j)
             check_finite(self, "master state", j, (xm, ym, zm), received=(MASTER_STATE_TOPIC, MASTER_NODE))
             check_finite(self, "slave state", j, (xs, ys, zs), received=(SLAVE_STATE_TOPIC, SLAVE_NODE))
-            self._error_norm = math.hypot(xm - xs, ym - ys, zm - zs)
+            e1, e2, e3 = xm - xs, ym - ys, zm - zs
+            self._error_norm = math.hypot(e1, e2, e3)
             enabled = self._enabled_at(j)
             u = 0.0
             if enabled:
@@ -281,6 +307,8 @@ class ControllerNode(Node):
                 check_finite(self, "control input", j, (u,))
             self._next_step = j + 1
             self._publish(j + self._delay, u, enabled, measured=j)
+            if self._sync_listened:  # after U: the slave is not kept waiting for it
+                self._publish_sync_error(j, e1, e2, e3)
 
     def _noise(self, j: int) -> list[float]:
         """The measurement noise of step j (the core's, drawn a block at a time)."""
@@ -296,11 +324,20 @@ class ControllerNode(Node):
         k1, k2, k3 = self._gains
         msg = self._msg
         msg.step, msg.t, msg.u, msg.enabled = k, k * self._dt, u, enabled
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(k * self._dt * 1e9), 1_000_000_000)
+        set_stamp(msg.header, k * self._dt)
         msg.k1, msg.k2, msg.k3 = k1, k2, k3
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
         self._pub.publish(msg)
+
+    def _publish_sync_error(self, j: int, e1: float, e2: float, e3: float) -> None:
+        msg = self._sync_msg
+        msg.step, msg.t, msg.e1, msg.e2, msg.e3, msg.norm = j, j * self._dt, e1, e2, e3, self._error_norm
+        set_stamp(msg.header, j * self._dt)
+        self._sync_pub.publish(msg)
+
+    def _look_for_listeners(self) -> None:
+        self._sync_listened = self._sync_pub.get_subscription_count() > 0
 
     def destroy_node(self) -> None:
         """Close the publish log before going."""

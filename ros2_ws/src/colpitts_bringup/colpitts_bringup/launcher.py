@@ -63,6 +63,7 @@ from colpitts_graph.topics import (
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
     SUPERVISOR_NODE,
+    SYNC_ERROR_TOPIC,
     absolute_name,
     namespace_arguments,
 )
@@ -275,6 +276,7 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
     if conditions.slave_params is not None:
         slave |= dict(zip("abcde", conditions.slave_params.as_tuple()))
     controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {
+        "sync_error_min_subscribers": len(endpoints[SYNC_ERROR_TOPIC][1]),
         "enable_step": scenario.enable_step,
         "delay_steps": conditions.delay_steps,
         "noise_std": conditions.noise_std,

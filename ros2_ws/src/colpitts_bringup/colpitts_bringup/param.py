@@ -1,4 +1,4 @@
-"""``python -m colpitts_bringup.param list|get|set|describe NODE [NAME [VALUE]]``: the ``ros2 param`` verbs.
+"""``python -m colpitts_bringup.param list|get|set|describe|dump|load NODE ...``: the ``ros2 param`` verbs.
 
 The PyPI ROS wheels carry no ``ros2`` command; this one talks to the same standard parameter services (through
 ``colpitts_graph.params``) and prints what ``ros2 param`` prints, so either works against any ROS 2 node.
@@ -10,8 +10,10 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
 from colpitts_core.cli_support import ArgumentParser, finite_float, run
@@ -21,6 +23,7 @@ from colpitts_graph.params import (
     absolute_node_name,
     describe_parameters,
     get_parameter_values,
+    get_parameters,
     list_parameters,
     parameter_client_node,
     parameter_value_to_python,
@@ -77,7 +80,7 @@ def _parser() -> ArgumentParser:
         help="seconds to wait for the node's parameter services, and then for each answer (default %(default)g)",
     )
     parser = ArgumentParser(prog=PROG, description="List, get, set and describe the parameters of a ROS 2 node.")
-    verbs = parser.add_subparsers(dest="verb", required=True, metavar="{list,get,set,describe}")
+    verbs = parser.add_subparsers(dest="verb", required=True, metavar="{list,get,set,describe,dump,load}")
     verbs.add_parser("list", parents=[common], help="names of the node's parameters, one per line")
     get = verbs.add_parser("get", parents=[common], help="the value of one parameter")
     get.add_argument("name", metavar="NAME")
@@ -86,7 +89,31 @@ def _parser() -> ArgumentParser:
     set_.add_argument("--atomic", action="store_true", help="all values in one transaction: all applied or none")
     describe = verbs.add_parser("describe", parents=[common], help="type, description and constraints")
     describe.add_argument("names", nargs="+", metavar="NAME")
+    verbs.add_parser("dump", parents=[common], help="every parameter as a --params-file (YAML) on stdout")
+    load = verbs.add_parser("load", parents=[common], help="set the parameters a --params-file (a dump) gives the node")
+    load.add_argument("file", metavar="FILE.yaml")
     return parser
+
+
+def load_values(path: str, target: str) -> dict[str, object]:
+    """The parameters ``path`` (a --params-file, e.g. a dump) gives the node ``target``, as ``ros2 param load``
+    takes them: the ``/**`` section, then the node's own (by full or plain name); ValueError if it has none."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        raise ValueError(f"cannot read {path}: {error}") from None
+    if not isinstance(document, dict):
+        raise ValueError(f"{path} is not a --params-file: no node sections")
+    keys = [key for key in ("/**", target, target.rpartition("/")[2]) if key in document]
+    if not keys:
+        raise ValueError(f"{path} has no parameters for {target} (only for: {', '.join(map(str, document))})")
+    values: dict[str, object] = {}
+    for key in keys:
+        section = document[key]
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ValueError(f"{path}: node {key!r} needs a ros__parameters mapping")
+        values |= section["ros__parameters"]
+    return values
 
 
 def _set_values(pairs: Sequence[str]) -> dict[str, object]:
@@ -130,12 +157,34 @@ def _set(node: Node, target: str, args: argparse.Namespace) -> int:
     status = 0
     for name, result in zip(values, results, strict=True):
         message = "Set parameter successful" if result.successful else "Setting parameter failed"
-        if result.reason:
-            message += f": {result.reason}"
-        if len(values) > 1:
-            message = f"{name}: {message}"
-        print(message, file=sys.stdout if result.successful else sys.stderr)
-        status = status if result.successful else 1
+        status = max(status, _print_result(f"{name}: {message}" if len(values) > 1 else message, result))
+    return status
+
+
+def _print_result(message: str, result: SetParametersResult) -> int:
+    """Print ``message`` and the node's reason, on stdout if the set succeeded, else on stderr; the exit status."""
+    print(
+        f"{message}: {result.reason}" if result.reason else message,
+        file=sys.stdout if result.successful else sys.stderr,
+    )
+    return 0 if result.successful else 1
+
+
+def _dump(node: Node, target: str, args: argparse.Namespace) -> int:
+    names = sorted(list_parameters(node, target=target, timeout_s=args.timeout))
+    values = get_parameters(node, target=target, names=names, timeout_s=args.timeout)
+    print(yaml.safe_dump({target: {"ros__parameters": values}}, default_flow_style=False), end="")
+    return 0
+
+
+def _load(node: Node, target: str, args: argparse.Namespace) -> int:
+    """All of the file's parameters in one ``set_parameters`` request, one line per result, as ``ros2 param load``."""
+    results = set_parameters(node, target=target, values=args.values, timeout_s=args.timeout)
+    status = 0
+    for name, result in zip(args.values, results, strict=True):
+        status = max(
+            status, _print_result(f"Set parameter {name} {'successful' if result.successful else 'failed'}", result)
+        )
     return status
 
 
@@ -163,7 +212,7 @@ def _describe(node: Node, target: str, args: argparse.Namespace) -> int:
     return 0
 
 
-_VERBS = {"list": _list, "get": _get, "set": _set, "describe": _describe}
+_VERBS = {"list": _list, "get": _get, "set": _set, "describe": _describe, "dump": _dump, "load": _load}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -172,6 +221,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     target = absolute_node_name(args.node)
     # Parse values before touching ROS, so that bad input fails fast with status 2.
     args.values = _set_values(args.pairs) if args.verb == "set" else {}
+    if args.verb == "load":
+        args.values = load_values(args.file, target)
     with parameter_client_node() as node:
         try:
             wait_for_node_parameters(node, target=target, timeout_s=args.timeout)

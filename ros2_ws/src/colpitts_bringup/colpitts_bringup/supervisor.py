@@ -23,6 +23,7 @@ from colpitts_graph.topics import (
     DIAGNOSTICS_QOS,
     DIAGNOSTICS_TOPIC,
     ENABLE_SERVICE,
+    FOXGLOVE_NODE,
     MASTER_NODE,
     MASTER_START_SERVICE,
     MASTER_STATE_TOPIC,
@@ -34,6 +35,7 @@ from colpitts_graph.topics import (
     SLAVE_START_SERVICE,
     SLAVE_STATE_TOPIC,
     SUPERVISOR_NODE,
+    SYNC_ERROR_TOPIC,
     absolute_name,
     namespace_arguments,
 )
@@ -41,13 +43,16 @@ from colpitts_graph.topics import (
 RING_NODES = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
 
 
-def expected_endpoints(*, recording: bool) -> dict[str, tuple[set[str], set[str]]]:
-    """topic -> (publisher node names, subscriber node names) the run needs before it starts."""
+def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, tuple[set[str], set[str]]]:
+    """topic -> (publisher node names, subscriber node names) the run needs before it starts (``viewing``: with
+    the live view's bridge, so that it shows the run from step 0)."""
     recorder = {RECORDER_NODE} if recording else set()
+    watchers = recorder | ({FOXGLOVE_NODE} if viewing else set())
     endpoints = {
-        MASTER_STATE_TOPIC: ({MASTER_NODE}, {CONTROLLER_NODE} | recorder),
-        SLAVE_STATE_TOPIC: ({SLAVE_NODE}, {CONTROLLER_NODE, MASTER_NODE} | recorder),
-        CONTROL_TOPIC: ({CONTROLLER_NODE}, {SLAVE_NODE} | recorder),
+        MASTER_STATE_TOPIC: ({MASTER_NODE}, {CONTROLLER_NODE} | watchers),
+        SLAVE_STATE_TOPIC: ({SLAVE_NODE}, {CONTROLLER_NODE, MASTER_NODE} | watchers),
+        CONTROL_TOPIC: ({CONTROLLER_NODE}, {SLAVE_NODE} | watchers),
+        SYNC_ERROR_TOPIC: ({CONTROLLER_NODE}, watchers),
         DIAGNOSTICS_TOPIC: (set(RING_NODES), {SUPERVISOR_NODE}),
     }
     if recording:
@@ -73,10 +78,10 @@ class Heartbeat:
 class SupervisorNode(Node):
     """Follows the ring nodes' heartbeats and drives the run through their services."""
 
-    def __init__(self, *, recording: bool, namespace: str = "/") -> None:
+    def __init__(self, *, recording: bool, viewing: bool = False, namespace: str = "/") -> None:
         # In the graph's namespace, with its clock: the relative names resolve to this graph's topics and services.
         super().__init__(SUPERVISOR_NODE, cli_args=["--ros-args", *namespace_arguments(namespace)])
-        self._endpoints = expected_endpoints(recording=recording)
+        self._endpoints = expected_endpoints(recording=recording, viewing=viewing)
         self.heartbeats: dict[str, Heartbeat] = {}
         self._names = {absolute_name(name, namespace): name for name in RING_NODES}
         self._diagnostics = self.create_subscription(
@@ -138,5 +143,6 @@ class SupervisorNode(Node):
         0..N."""
         n = n_steps
         expected = {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
+        expected[SYNC_ERROR_TOPIC] = n
         expected[RUN_PARAMETERS_TOPIC] = len(RING_NODES)
         return {self.resolve_topic_name(topic): count for topic, count in expected.items()}

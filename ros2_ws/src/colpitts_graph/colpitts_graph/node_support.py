@@ -27,6 +27,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from std_msgs.msg import Header
 
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
@@ -143,11 +144,12 @@ class PublisherGuard:
                 )
 
 
-def declare_min_subscribers(node: Node, topic: str) -> int:
-    """Declare and read the ``min_subscribers`` parameter: matches ``topic`` needs before the node publishes."""
+def declare_min_subscribers(node: Node, topic: str, *, name: str = "min_subscribers", default: int = 1) -> int:
+    """Declare and read the parameter ``name`` (``min_subscribers``): matches ``topic`` needs before the node
+    publishes."""
     node.declare_parameter(
-        "min_subscribers",
-        1,
+        name,
+        default,
         ParameterDescriptor(
             description=f"Matched subscriptions {topic} needs before the first message (the launcher sets it, "
             "so that no subscriber it waits for, e.g. a recorder, misses the start).",
@@ -155,7 +157,7 @@ def declare_min_subscribers(node: Node, topic: str) -> int:
             read_only=True,
         ),
     )
-    return node.get_parameter("min_subscribers").value
+    return node.get_parameter(name).value
 
 
 def connection_gap(
@@ -175,13 +177,17 @@ def connection_gap(
     return None
 
 
+def set_stamp(header: Header, t: float) -> None:
+    """Stamp ``header`` with the sim time ``t`` (s), to the nanosecond, as /clock publishes it."""
+    header.stamp.sec, header.stamp.nanosec = divmod(round(t * 1e9), 1_000_000_000)
+
+
 def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[float, float, float]) -> OscillatorState:
     """Fill ``msg`` with the state at step ``step`` (t = step * dt, stamped with that sim time)."""
     t = step * dt
     msg.step = step
     msg.t = t
-    nanoseconds = round(t * 1e9)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+    set_stamp(msg.header, t)
     msg.x, msg.y, msg.z = state
     return msg
 

@@ -25,6 +25,7 @@ SLAVE_NODE = "colpitts_slave"
 CONTROLLER_NODE = "backstepping_controller"
 SUPERVISOR_NODE = "colpitts_supervisor"
 RECORDER_NODE = "colpitts_recorder"
+FOXGLOVE_NODE = "colpitts_foxglove"  # the live view's bridge to a Foxglove WebSocket (colpitts_foxglove)
 # What the graph API names an endpoint whose node is not discovered yet (it gets its name a moment later).
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
@@ -34,6 +35,7 @@ UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 MASTER_STATE_TOPIC = "master/state"
 SLAVE_STATE_TOPIC = "slave/state"
 CONTROL_TOPIC = "controller/u"
+SYNC_ERROR_TOPIC = "sync_error"  # e = master - slave of every step, published by the controller
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
@@ -68,6 +70,7 @@ def namespace_arguments(namespace: str) -> tuple[str, ...]:
 # Message types as ROS type strings (the recorder writes them into the bag).
 OSCILLATOR_STATE_TYPE = "colpitts_msgs/msg/OscillatorState"
 CONTROL_INPUT_TYPE = "colpitts_msgs/msg/ControlInput"
+SYNC_ERROR_TYPE = "colpitts_msgs/msg/SyncError"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
@@ -122,8 +125,28 @@ RECORDED_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     MASTER_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
     SLAVE_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
     CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
+    SYNC_ERROR_TOPIC: (SYNC_ERROR_TYPE, RING_QOS),
     CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
     PARAMETER_EVENTS_TOPIC: (PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_QOS),
     RUN_PARAMETERS_TOPIC: (PARAMETER_EVENT_TYPE, RUN_PARAMETERS_QOS),
 }
 """What a recorder subscribes to: topic -> (ROS type string, QoS of its subscription)."""
+
+VIEWED_TOPICS: dict[str, str] = {
+    MASTER_STATE_TOPIC: OSCILLATOR_STATE_TYPE,
+    SLAVE_STATE_TOPIC: OSCILLATOR_STATE_TYPE,
+    CONTROL_TOPIC: CONTROL_INPUT_TYPE,
+    SYNC_ERROR_TOPIC: SYNC_ERROR_TYPE,
+}
+"""What the live view (colpitts_foxglove) forwards: topic -> ROS type string."""
+
+VIEWER_DEPTH = 1000
+VIEWER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=VIEWER_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""QoS of a viewer's subscriptions: best effort, so that a ring writer never waits for (or repairs samples to) a
+viewer; keep-last deep enough for the samples that queue while the viewer sleeps between its takes (10 ms: 100 at
+10,000 steps/s), and a viewer that falls further behind just loses the oldest."""

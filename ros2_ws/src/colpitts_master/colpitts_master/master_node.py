@@ -35,6 +35,7 @@ from colpitts_graph.node_support import (
     run,
     state_message,
 )
+from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.publish_log import STATE_RECORD, PublishLog
 from colpitts_graph.topics import (
     CLOCK_QOS,
@@ -57,7 +58,8 @@ class MasterNode(Node):
     """Publishes M_0, M_1, ... on /master/state and /clock, paced and gated by the slave's progress."""
 
     def __init__(self) -> None:
-        super().__init__(MASTER_NODE)
+        super().__init__(MASTER_NODE, start_parameter_services=False)
+        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
         self._h = declare_step_size(self)
         self.declare_parameter(
             "rtf",

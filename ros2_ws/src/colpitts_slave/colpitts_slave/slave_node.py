@@ -34,6 +34,7 @@ from colpitts_graph.node_support import (
     run,
     state_message,
 )
+from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.publish_log import STATE_RECORD, PublishLog
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
@@ -43,7 +44,8 @@ class SlaveNode(Node):
     """Publishes S_0 on start, then S_{k+1} = RK4(S_k, U_k) for each U_k received."""
 
     def __init__(self) -> None:
-        super().__init__(SLAVE_NODE)
+        super().__init__(SLAVE_NODE, start_parameter_services=False)
+        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
         self._h = declare_step_size(self)
         self._state = declare_initial_state(self, SLAVE_X0, who="Slave")
         self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)

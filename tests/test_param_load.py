@@ -1,0 +1,88 @@
+"""``param dump`` then ``param load`` (what ``ros2 param dump`` / ``ros2 param load`` do) against the controller, in
+this process: the dump loads back cleanly, and the gains of one load take effect together."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+import rclpy
+import yaml
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from backstepping_controller.controller_node import ControllerNode
+from colpitts_bringup.param import main as param_main
+from colpitts_graph.topics import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC
+
+pytestmark = pytest.mark.ros
+
+TARGET = "/backstepping_controller"
+
+
+@pytest.fixture
+def controller() -> Iterator[tuple[ControllerNode, list[ParameterEvent]]]:
+    rclpy.init()
+    node, listener = ControllerNode(), Node("param_load_listener")
+    events: list[ParameterEvent] = []
+    listener.create_subscription(
+        ParameterEvent,
+        PARAMETER_EVENTS_TOPIC,
+        lambda event: events.append(event) if event.node == TARGET and event.changed_parameters else None,
+        PARAMETER_EVENTS_QOS,
+    )
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(listener)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
+    spinner.start()
+    try:
+        yield node, events
+    finally:
+        stop.set()
+        spinner.join()
+        executor.shutdown()
+        node.destroy_node()
+        listener.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _param(capsys, *argv: str) -> tuple[int, str, str]:
+    status = param_main([*argv, "--timeout", "30"])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_a_dump_loads_back_cleanly_and_its_gains_change_together(controller, capsys, tmp_path):
+    node, events = controller
+    status, dump, _ = _param(capsys, "dump", TARGET)
+    assert status == 0
+    document = yaml.safe_load(dump)
+    values = document[TARGET]["ros__parameters"]
+    assert {"k1", "k2", "k3", "rate_hz", "min_subscribers", "start_type_description_service"} <= set(values)
+    values["k1"], values["k3"] = 1.0e-4, 2.2  # retuned in the file
+    path = tmp_path / "controller.yaml"
+    path.write_text(yaml.safe_dump(document))
+
+    status, out, err = _param(capsys, "load", TARGET, str(path))
+    assert (status, err) == (0, "")
+    lines = out.splitlines()
+    assert len(lines) == len(values) and all(" successful" in line for line in lines)
+    assert "Set parameter rate_hz successful: read-only; unchanged" in lines
+    assert node.get_parameter("k1").value == 1.0e-4 and node.get_parameter("k3").value == 2.2
+    deadline = time.monotonic() + 10
+    while not events and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.2)  # a second event, if one were coming, arrives well within this
+    assert len(events) == 1  # one set: the gains are checked and applied together
+    assert {"k1", "k2", "k3"} <= {p.name for p in events[0].changed_parameters}
+
+    values["rate_hz"], values["k3"] = 500.0, 3.0  # a read-only parameter changed: refused, the rest applied
+    path.write_text(yaml.safe_dump(document))
+    status, out, err = _param(capsys, "load", TARGET, str(path))
+    assert status == 1 and err.startswith("Set parameter rate_hz failed: ")
+    assert node.get_parameter("rate_hz").value == 1000.0 and node.get_parameter("k3").value == 3.0
