@@ -43,6 +43,9 @@ RUNS = [
     ("separate, as fast as possible, d = 2", ["--layout", "separate", *AFAP, "--delay-steps", "2"], "-"),
     ("separate, 1 kHz, 20 s, d = 2", ["--layout", "separate", *REAL_TIME_20, "--delay-steps", "2"], "<< late of d = 0"),
     ("composed, 1 kHz, 20 s, d = 2", ["--layout", "composed", *REAL_TIME_20, "--delay-steps", "2"], "-"),
+    # The live view's bridge receiving every message (no WebSocket client here; port 0: any free one).
+    ("composed, 1 kHz, 20 s, --foxglove", ["--layout", "composed", *REAL_TIME_20, "--foxglove", "0"], "~ without"),
+    ("separate, 1 kHz, 20 s, --foxglove", ["--layout", "separate", *REAL_TIME_20, "--foxglove", "0"], "~ without"),
     # The baseline's lead (2), to tell the lead's share from the rest.
     ("composed, 1 kHz, 20 s, lead 2", ["--layout", "composed", *REAL_TIME_20, "--lead", "2"], "-"),
     ("separate, 1 kHz, 20 s, lead 2", ["--layout", "separate", *REAL_TIME_20, "--lead", "2"], "-"),

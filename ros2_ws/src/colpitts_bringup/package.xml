@@ -21,6 +21,7 @@
   <exec_depend>colpitts_master</exec_depend>
   <exec_depend>colpitts_slave</exec_depend>
   <exec_depend>backstepping_controller</exec_depend>
+  <exec_depend>colpitts_foxglove</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

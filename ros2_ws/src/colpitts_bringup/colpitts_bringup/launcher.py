@@ -49,6 +49,7 @@ from colpitts_core.condition_options import add_condition_options, conditions_re
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.cost import divergence_message
 from colpitts_core.scenario import Scenario
+from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, RATE_RANGE_HZ
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
@@ -56,6 +57,7 @@ from colpitts_graph.topics import (
     CONTROLLER_NODE,
     DEFAULT_LEAD,
     DEFAULT_WINDOW,
+    FOXGLOVE_NODE,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     RECORDER_NODE,
@@ -107,7 +109,7 @@ class ParametersRefusedError(Exception):
     """A node refused its parameters when it was made (its own line on stderr says which and why)."""
 
 
-GRAPH_NODES = (*RING_NODES, RECORDER_NODE, SUPERVISOR_NODE)
+GRAPH_NODES = (*RING_NODES, RECORDER_NODE, FOXGLOVE_NODE, SUPERVISOR_NODE)
 
 
 def graph_already_there(counts: Counter[str], *, own: set[str]) -> list[str]:
@@ -217,6 +219,9 @@ class RunConfig:
     namespace: str = "/"
     params_file: str | None = None
     record_dir: str | None = None
+    foxglove_port: int | None = None  # None: no live view
+    foxglove_host: str = DEFAULT_HOST
+    foxglove_rate_hz: float = DEFAULT_RATE_HZ
     master_x0: tuple[float, ...] | None = None
     slave_x0: tuple[float, ...] | None = None
     conditions: Conditions = IDEAL
@@ -236,6 +241,10 @@ class RunConfig:
             )
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
+        if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
+            raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
+        if not 0 < self.foxglove_rate_hz < float("inf"):
+            raise ValueError(f"--foxglove-rate must be > 0 messages per second, got {self.foxglove_rate_hz!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:
@@ -256,7 +265,7 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
     conditions go to the nodes that realise them: the delay and the noise to the controller, the slave's own
     parameters to the slave.
     """
-    endpoints = expected_endpoints(recording=config.record_dir is not None)
+    endpoints = expected_endpoints(recording=config.record_dir is not None, viewing=config.foxglove_port is not None)
     scenario = config.scenario
 
     def parameters(node: str, topic: str, initial_state: tuple[float, ...] | None) -> dict:
@@ -299,8 +308,9 @@ def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ..
 
 
 def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeSpec]:
-    """The processes of a run: the ring (one container, or one process per node) and, when recording, the
-    recorder last, all in the run's namespace. Every ring process gets ``params_files`` in order."""
+    """The processes of a run: the ring (one container, or one process per node), the live view's bridge and,
+    when recording, the recorder last, all in the run's namespace. Every ring process gets ``params_files`` in
+    order."""
     in_namespace = namespace_arguments(config.namespace)
     ros_args = ("--ros-args", *in_namespace)
     for path in params_files:
@@ -310,6 +320,18 @@ def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeS
         specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), config.priority, RING_NODES)]
     else:
         specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, config.priority, (node,)) for node in RING_NODES]
+    if config.foxglove_port is not None:
+        bridge_parameters = {
+            "port": config.foxglove_port,
+            "host": config.foxglove_host,
+            "forward_rate_hz": float(config.foxglove_rate_hz),
+        }
+        bridge_args = (
+            "--ros-args",
+            *in_namespace,
+            *(a for k, v in bridge_parameters.items() for a in ("-p", f"{k}:={v}")),
+        )
+        specs.append(NodeSpec(FOXGLOVE_NODE, "colpitts_foxglove", bridge_args, nodes=(FOXGLOVE_NODE,)))
     if config.record_dir is not None:
         recorder_args = (config.record_dir, "--ros-args", *in_namespace) if in_namespace else (config.record_dir,)
         specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, nodes=(RECORDER_NODE,)))
@@ -519,7 +541,11 @@ def launch(
         log_dir = Path(tmp)
         params_files = write_parameter_files(config, log_dir=log_dir)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = SupervisorNode(recording=config.record_dir is not None, namespace=config.namespace)
+        node = SupervisorNode(
+            recording=config.record_dir is not None,
+            viewing=config.foxglove_port is not None,
+            namespace=config.namespace,
+        )
         discovery_end = time.monotonic() + DISCOVERY_S
         try:
             look_for_another_graph(node)
@@ -606,6 +632,26 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
     )
     parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
     parser.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help=f"serve the run live to Foxglove on a WebSocket at this port (default {DEFAULT_PORT}; 0: any free port, "
+        "the bridge logs which; colpitts_foxglove)",
+    )
+    parser.add_argument(
+        "--foxglove-host",
+        metavar="HOST",
+        help=f"with --foxglove: the address the server binds (default {DEFAULT_HOST}: this machine only)",
+    )
+    parser.add_argument(
+        "--foxglove-rate",
+        type=finite_float,
+        metavar="HZ",
+        help=f"with --foxglove: messages per second of sim time forwarded per topic (default {DEFAULT_RATE_HZ:g})",
+    )
+    parser.add_argument(
         "--window",
         type=positive_int,
         default=DEFAULT_WINDOW,
@@ -644,6 +690,8 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
             check_new_bag_directory(args.record)
         except BagWriterError as error:
             raise ValueError(f"--record: {error}") from None
+    if args.foxglove is None and (args.foxglove_host, args.foxglove_rate) != (None, None):
+        raise ValueError("--foxglove-host and --foxglove-rate need --foxglove")
     config = RunConfig(
         duration=args.duration,
         rate_hz=args.rate,
@@ -656,10 +704,15 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         namespace=args.namespace,
         params_file=args.params,
         record_dir=args.record,
+        foxglove_port=args.foxglove,
+        foxglove_host=args.foxglove_host or DEFAULT_HOST,
+        foxglove_rate_hz=DEFAULT_RATE_HZ if args.foxglove_rate is None else args.foxglove_rate,
         master_x0=args.master_x0,
         slave_x0=args.slave_x0,
     )
     config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
+    if config.foxglove_port is not None:  # before any process starts, not once the bridge fails to bind
+        check_port_free(config.foxglove_host, config.foxglove_port)
     return config, args.json, args.save_states
 
 

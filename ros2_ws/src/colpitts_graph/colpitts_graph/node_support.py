@@ -224,13 +224,13 @@ def publish_run_parameters(node: Node) -> None:
     publisher.publish(event)
 
 
-def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> int:
+def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
     """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
     not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
     callback: a non-finite value, a foreign publisher), or 2 for a bad parameter (range, type, an
-    inadmissible value, one the node does not have: one line on stderr).
+    inadmissible value, one the node does not have: one line on stderr). ``batch_s``: ``Spinner.spin``'s.
     """
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
     # spin loop polls ends the nodes between two messages instead.
@@ -262,7 +262,7 @@ def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None) -> i
     gc.freeze()
     status = 0
     try:
-        spinner.spin(stop=lambda: bool(stop_requested))
+        spinner.spin(stop=lambda: bool(stop_requested), batch_s=batch_s)
     except RingFaultError as error:
         get_logger(error.node_name).error(str(error))
         status = FAULT_EXIT_STATUS

@@ -139,7 +139,13 @@ class Spinner:
         if other:
             self.executor.spin_once(timeout_sec=0)
 
-    def spin(self, *, stop: Callable[[], bool], poll_s: float = 0.1) -> None:
-        """Spin until ``stop()`` is true (checked at least every ``poll_s``) or the context is shut down."""
+    def spin(self, *, stop: Callable[[], bool], poll_s: float = 0.1, batch_s: float = 0.0) -> None:
+        """Spin until ``stop()`` is true (checked at least every ``poll_s``) or the context is shut down.
+
+        ``batch_s`` > 0 sleeps that long after each wake-up, so that messages queue up and one wake-up takes a
+        batch: for a node that only watches (a viewer), waking per message would cost a core on its own.
+        """
         while not stop() and rclpy.ok(context=self.context):
             self.spin_once(poll_s)
+            if batch_s > 0.0:
+                time.sleep(batch_s)

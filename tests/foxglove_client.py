@@ -1,0 +1,69 @@
+"""A minimal Foxglove WebSocket protocol client for the tests: advertised channels, subscribe, decoded messages."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import socket
+import struct
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from rclpy.serialization import deserialize_message
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import ClientConnection, connect
+
+from colpitts_recorder.recorder_node import message_class
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+MESSAGE_DATA = 0x01  # binary opcode: u8 opcode, u32 subscription id, u64 log time (ns), payload
+
+
+@dataclass(frozen=True)
+class Received:
+    topic: str
+    log_time_ns: int
+    message: object
+
+
+@contextlib.contextmanager
+def foxglove_client(port: int, *, timeout_s: float) -> Iterator[tuple[ClientConnection, dict[int, dict]]]:
+    """A client of ``ws://127.0.0.1:port`` (waiting until the server is up) and the channels it advertised
+    (id -> channel as the server describes it)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=timeout_s).close()
+            break
+        except OSError:
+            assert time.monotonic() < deadline, f"no Foxglove server on port {port}"
+            time.sleep(0.1)
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=timeout_s) as client:
+        channels: dict[int, dict] = {}
+        while not channels:
+            message = json.loads(client.recv(timeout=timeout_s))
+            if message["op"] == "advertise":
+                channels = {channel["id"]: channel for channel in message["channels"]}
+        yield client, channels
+
+
+def subscribe(client: ClientConnection, channels: dict[int, dict]) -> None:
+    """Subscribe to every channel, subscription id = channel id."""
+    subscriptions = [{"id": channel_id, "channelId": channel_id} for channel_id in channels]
+    client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+
+
+def receive(client: ClientConnection, channels: dict[int, dict], *, quiet_s: float) -> list[Received]:
+    """Every message until none came for ``quiet_s`` (or the server went), decoded with rclpy by its schema name."""
+    received = []
+    while True:
+        try:
+            frame = client.recv(timeout=quiet_s)
+        except (TimeoutError, ConnectionClosed):
+            return received
+        if isinstance(frame, bytes) and frame[0] == MESSAGE_DATA:
+            subscription, log_time = struct.unpack_from("<IQ", frame, 1)
+            channel = channels[subscription]
+            message = deserialize_message(frame[13:], message_class(channel["schemaName"]))
+            received.append(Received(channel["topic"], log_time, message))

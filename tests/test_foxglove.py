@@ -1,0 +1,195 @@
+"""The live view: the bridge node in this process against a publisher and a WebSocket client, the launcher's
+--foxglove (a port in use, one run watched and recorded), and the ready layout docs/foxglove/colpitts.json."""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+from foxglove_client import foxglove_client, receive, subscribe
+from mcap_ros2.reader import read_ros2_messages
+from rclpy.node import Node
+
+from colpitts_bringup import launcher
+from colpitts_core.cli_support import run as cli_run
+from colpitts_foxglove.bridge_node import FoxgloveBridge
+from colpitts_graph.node_support import set_stamp
+from colpitts_graph.spinner import Spinner
+from colpitts_graph.topics import RECORDED_TOPICS, RING_QOS, VIEWED_TOPICS, absolute_name
+from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
+from colpitts_recorder.message_definitions import message_definition
+from colpitts_recorder.metadata import read_metadata
+from colpitts_recorder.recorder_node import message_class
+
+pytestmark = pytest.mark.ros
+
+LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove" / "colpitts.json"
+TIMEOUT_S = 30.0
+VIEWED = {absolute_name(topic): type_name for topic, type_name in VIEWED_TOPICS.items()}
+
+
+def _stamp_ns(message) -> int:
+    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+
+
+@pytest.fixture
+def bridge() -> Iterator[tuple[FoxgloveBridge, Node]]:
+    rclpy.init(args=["--ros-args", "-p", "port:=0", "-p", "forward_rate_hz:=100.0"])
+    node, feeder = FoxgloveBridge(), Node("foxglove_feeder")
+    try:
+        yield node, feeder
+    finally:
+        feeder.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError:
+    """Step k of ``topic`` at h, stamped with t_k, with a value that names its step."""
+    if topic == "/controller/u":
+        message = ControlInput(step=k, t=k * h, u=0.5 * k)
+    elif topic == "/sync_error":
+        message = SyncError(step=k, t=k * h, e1=-float(k))
+    else:
+        message = OscillatorState(step=k, t=k * h, x=float(k))
+    set_stamp(message.header, k * h)
+    return message
+
+
+def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_messages(bridge):
+    node, feeder = bridge
+    with foxglove_client(node.port, timeout_s=TIMEOUT_S) as (client, channels):
+        assert {c["topic"]: c["schemaName"] for c in channels.values()} == VIEWED
+        for channel in channels.values():
+            assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg")
+            assert channel["schema"] == message_definition(channel["schemaName"]).text  # the full text, as in bags
+        subscribe(client, channels)
+        publishers = {t: feeder.create_publisher(message_class(n), t, RING_QOS) for t, n in VIEWED.items()}
+        deadline = time.monotonic() + TIMEOUT_S
+        while not all(f.channel.has_sinks() for f in node.forwarders.values()) or not all(
+            p.get_subscription_count() for p in publishers.values()
+        ):
+            assert time.monotonic() < deadline, "the client's subscriptions or the bridge's did not match"
+            time.sleep(0.01)
+        spinner = Spinner([node])
+        h, n = 1e-3, 1000  # 1 kHz for a second of sim time, forwarded at 100 Hz
+        for k in range(n):
+            for topic, publisher in publishers.items():
+                publisher.publish(_message(topic, k, h))
+            if k % 100 == 99:
+                spinner.spin_once(0.0)
+        spinner.spin_once(0.0)
+        spinner.close()
+        received = receive(client, channels, quiet_s=1.0)
+    by_topic = defaultdict(list)
+    for r in received:
+        assert r.log_time_ns == _stamp_ns(r.message)  # as in the bags: log time = stamp
+        by_topic[r.topic].append(r.message)
+    assert set(by_topic) == set(VIEWED)
+    for topic, messages in by_topic.items():
+        assert [m.step for m in messages] == list(range(0, n, 10)), topic  # the first of every 10 ms of sim time
+    assert [m.x for m in by_topic["/master/state"]] == [float(k) for k in range(0, n, 10)]
+    assert [m.e1 for m in by_topic["/sync_error"]] == [-float(k) for k in range(0, n, 10)]
+
+
+@pytest.fixture
+def taken_port() -> Iterator[int]:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        yield taken.getsockname()[1]
+
+
+def test_a_port_in_use_is_one_line_and_exit_2_before_anything_starts(taken_port, capsys, monkeypatch):
+    monkeypatch.setattr(launcher, "launch", lambda *a, **k: pytest.fail("the run started"))
+    status = cli_run(launcher.main, ["--foxglove", str(taken_port)], prog=launcher.PROG)
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err == (
+        f"colpitts_bringup: error: --foxglove: port {taken_port} on 127.0.0.1 is in use (another run's live view?); "
+        "choose another port: --foxglove PORT\n"
+    )
+    status = cli_run(launcher.main, ["--foxglove-rate", "10"], prog=launcher.PROG)
+    assert status == 2 and capsys.readouterr().err.count("\n") == 1
+    rclpy.init(args=["--ros-args", "-p", f"port:={taken_port}"])
+    try:
+        with pytest.raises(ValueError, match=f"^cannot serve Foxglove on 127.0.0.1:{taken_port}: "):
+            FoxgloveBridge()
+    finally:
+        rclpy.try_shutdown()
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_run_with_foxglove_streams_every_topic_and_records_log_time_equal_stamp(tmp_path):
+    port, bag = _free_port(), tmp_path / "bag"
+    command = [sys.executable, "-m", "colpitts_bringup", "--duration", "2", "--rtf", "1", "--enable-at", "0.5"]
+    command += ["--foxglove", str(port), "--foxglove-rate", "50", "--record", str(bag), "--json"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with foxglove_client(port, timeout_s=60) as (client, channels):
+            subscribe(client, channels)
+            received = receive(client, channels, quiet_s=10)
+        out, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 0, err[-3000:]
+    assert json.loads(out)["steps"] == 2000
+    steps = defaultdict(list)
+    for r in received:
+        steps[r.topic].append(r.message.step)
+    assert set(steps) == set(VIEWED)
+    for topic, forwarded in steps.items():  # 50 messages per second of sim time at 1 kHz: every 20th step
+        assert forwarded and all(k % 20 == 0 for k in forwarded) and forwarded == sorted(forwarded), topic
+    path = bag / read_metadata(bag).relative_file_paths[0]
+    counts = defaultdict(int)
+    for message in read_ros2_messages(str(path), topics=list(VIEWED)):
+        assert message.log_time_ns == _stamp_ns(message.ros_msg), message.channel.topic
+        counts[message.channel.topic] += 1
+    assert min(counts.values()) >= 2000 and set(counts) == set(VIEWED)
+
+
+def _message_paths(node: object) -> Iterator[str]:
+    """Every message path (``/topic.field``) named anywhere in a layout's panel configurations."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == "value" and isinstance(value, str) and value.startswith("/"):
+                yield value
+            else:
+                yield from _message_paths(value)
+    elif isinstance(node, list):
+        for item in node:
+            yield from _message_paths(item)
+
+
+def _panel_ids(tree: object) -> Iterator[str]:
+    if isinstance(tree, str):
+        yield tree
+    else:
+        yield from _panel_ids(tree["first"])
+        yield from _panel_ids(tree["second"])
+
+
+def test_the_layout_is_json_whose_panels_name_fields_of_topics_the_live_view_and_the_bags_have():
+    layout = json.loads(LAYOUT.read_text())
+    assert sorted(_panel_ids(layout["layout"])) == sorted(layout["configById"])
+    recorded = {absolute_name(topic) for topic in RECORDED_TOPICS}
+    paths = list(_message_paths(layout["configById"]))
+    assert len(paths) >= 9
+    for message_path in paths:
+        topic, field = re.fullmatch(r"(/[a-z_/]+)\.([a-z0-9_]+)", message_path).groups()
+        assert topic in VIEWED and topic in recorded, message_path
+        assert field in message_class(VIEWED[topic]).get_fields_and_field_types(), message_path
