@@ -79,7 +79,7 @@ FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_
 ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
 # Another graph's nodes may take up to one participant re-announcement period of Fast DDS (3 s) to be
 # discovered (measured here: 0 to 3.1 s). The launcher looks PRE_SPAWN_LOOK_S before it starts any process, and
-# does not start the ring before DISCOVERY_S have passed since it joined the domain.
+# does not start the ring before DISCOVERY_S (--discovery-window) have passed since it joined the domain.
 PRE_SPAWN_LOOK_S = 0.5
 DISCOVERY_S = 3.5
 RUN_FAILED = 1
@@ -216,6 +216,7 @@ class RunConfig:
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
     priority: int = 0
+    discovery_window_s: float = DISCOVERY_S
     namespace: str = "/"
     params_file: str | None = None
     record_dir: str | None = None
@@ -241,6 +242,8 @@ class RunConfig:
             )
         if not self.rtf >= 0:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
+        if not 0 <= self.discovery_window_s <= 60:
+            raise ValueError(f"--discovery-window must lie in [0, 60] s, got {self.discovery_window_s!r}")
         if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
             raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
         if not 0 < self.foxglove_rate_hz < float("inf"):
@@ -382,7 +385,8 @@ class Run:
             raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
 
     def discovery_over(self) -> bool:
-        """DomainInUseError on another graph's nodes; whether the discovery window (``DISCOVERY_S``) is over."""
+        """DomainInUseError on another graph's nodes; whether the discovery window (``--discovery-window``) is
+        over."""
         own = {SUPERVISOR_NODE, *(name for process in self.processes for name in process.spec.nodes)}
         refuse_if_domain_in_use(self.node, own=own)
         return time.monotonic() >= self.discovery_end
@@ -438,7 +442,8 @@ class Run:
         )
         # Until the discovery window is over, another graph may still show up; its services would answer this
         # run's calls and its nodes hear this run's messages.
-        self.spin_until(self.discovery_over, timeout_s=DISCOVERY_S + 1.0, what=lambda: "the discovery window")
+        window = self.config.discovery_window_s
+        self.spin_until(self.discovery_over, timeout_s=window + 1.0, what=lambda: "the discovery window")
         n, enable_step = scenario.n_steps, scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
@@ -546,7 +551,7 @@ def launch(
             viewing=config.foxglove_port is not None,
             namespace=config.namespace,
         )
-        discovery_end = time.monotonic() + DISCOVERY_S
+        discovery_end = time.monotonic() + config.discovery_window_s
         try:
             look_for_another_graph(node)
         except DomainInUseError as error:
@@ -670,6 +675,14 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         metavar="1..99",
         help="real time only: run the ring nodes under SCHED_FIFO at this priority (needs the right)",
     )
+    parser.add_argument(
+        "--discovery-window",
+        type=finite_float,
+        default=DISCOVERY_S,
+        metavar="S",
+        help=f"look this long for another graph on the domain before the ring starts (default {DISCOVERY_S} s: "
+        "Fast DDS re-announces participants every 3 s); shorter only on a domain known to be this run's alone",
+    )
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
     add_condition_options(parser)
@@ -701,6 +714,7 @@ def parse_args(argv: Sequence[str] | None) -> tuple[RunConfig, bool, str | None]
         window=args.window,
         lead=args.lead,
         priority=args.priority,
+        discovery_window_s=args.discovery_window,
         namespace=args.namespace,
         params_file=args.params,
         record_dir=args.record,
