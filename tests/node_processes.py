@@ -49,6 +49,11 @@ def alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
+# Each test session has its own ROS_DOMAIN_ID (conftest.py): no other graph can be on it, so a launcher need not look
+# for one for the default 3.5 s; the tests of that look (test_graph_integrity.py) run with the default.
+PRIVATE_DOMAIN = ("--discovery-window", "0.5")
+
+
 def start_long_run(log: Path, layout: str, *extra: str) -> tuple[subprocess.Popen, dict[int, str]]:
     """A long real-time run; returns once the master has started, with the node processes (pid -> command)."""
     with log.open("w") as stderr:
@@ -65,6 +70,7 @@ def start_long_run(log: Path, layout: str, *extra: str) -> tuple[subprocess.Pope
                 "1",
                 "--layout",
                 layout,
+                *PRIVATE_DOMAIN,
                 *extra,
             ],
             stdout=subprocess.PIPE,

@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import pytest
+from node_processes import PRIVATE_DOMAIN
 from rosbags.highlevel import AnyReader
 
 from colpitts_analysis.bag import open_bag
@@ -32,6 +33,7 @@ def run(request, tmp_path_factory):
             sys.executable,
             "-m",
             "colpitts_bringup",
+            *PRIVATE_DOMAIN,
             "--duration",
             "1.5",
             "--enable-at",

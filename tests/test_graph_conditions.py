@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from node_processes import PRIVATE_DOMAIN
 
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.commands import report
@@ -32,7 +33,7 @@ def test_a_delayed_mismatched_noisy_run_is_the_offline_scheme_and_its_bag_replay
     states, bag = tmp_path / "states.npz", tmp_path / "bag"
     outputs = ("--json", "--save-states", str(states), "--record", str(bag))
     result = subprocess.run(
-        [sys.executable, "-m", "colpitts_bringup", *SCENARIO, "--layout", layout, *OPTIONS, *outputs],
+        [sys.executable, "-m", "colpitts_bringup", *PRIVATE_DOMAIN, *SCENARIO, "--layout", layout, *OPTIONS, *outputs],
         capture_output=True,
         text=True,
         timeout=180,

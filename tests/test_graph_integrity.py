@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from node_processes import alive, start_long_run
+from node_processes import PRIVATE_DOMAIN, alive, start_long_run
 from rclpy.node import Node
 
 from colpitts_analysis.bag import open_bag
@@ -142,6 +142,7 @@ def test_two_graphs_in_different_namespaces_share_the_domain_and_each_equals_off
                 sys.executable,
                 "-m",
                 "colpitts_bringup",
+                *PRIVATE_DOMAIN,
                 *common,
                 *args,
                 "--save-states",

@@ -18,6 +18,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from node_processes import PRIVATE_DOMAIN
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -94,6 +95,7 @@ def live(request, tmp_path_factory):
             sys.executable,
             "-m",
             "colpitts_bringup",
+            *PRIVATE_DOMAIN,
             "--rate",
             "100",
             "--duration",

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from node_processes import alive, start_long_run
+from node_processes import PRIVATE_DOMAIN, alive, start_long_run
 
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -35,7 +35,11 @@ CONDITIONS_IN_PARAMS = Path(__file__).with_name("delay_in_params.yaml")
 
 def launch(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "colpitts_bringup", *args], capture_output=True, text=True, timeout=timeout, check=False
+        [sys.executable, "-m", "colpitts_bringup", *PRIVATE_DOMAIN, *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
     )
 
 
@@ -269,6 +273,7 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
         (["--lead", "40"], "--lead < --window"),
         (["--layout", "bogus"], "invalid choice: 'bogus'"),
         (["--bogus"], "unrecognized arguments"),
+        (["--discovery-window", "-1"], "--discovery-window must lie in [0, 60] s, got -1.0"),
         (["--delay-steps", "-1"], "argument --delay-steps: must be >= 0, got -1"),
         (["--delay-steps", "1.5"], "argument --delay-steps: not an integer: '1.5'"),
         (["--delay-steps", "600", "--rate", "100", "--duration", "6", "--enable-at", "1"], "longer than the run"),
