@@ -21,6 +21,8 @@ import numpy as np
 import pytest
 from node_processes import PRIVATE_DOMAIN, alive, start_long_run
 
+from colpitts_bringup import launcher
+from colpitts_core import cli_support
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
@@ -285,11 +287,18 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
         (["--params", str(CONDITIONS_IN_PARAMS)], "give the loop's conditions as --delay-steps"),
     ],
 )
-def test_bad_command_line_is_one_line_and_exit_2(args, message):
-    result = launch(*args, timeout=60)
-    assert result.returncode == 2
-    assert message in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("colpitts_bringup: error:")
+def test_bad_command_line_is_one_line_and_exit_2(args, message, capsys):
+    # In this process: the launcher checks every option before it starts anything (the case below runs it whole).
+    assert cli_support.run(launcher.main, args, prog=launcher.PROG) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("colpitts_bringup: error:")
+
+
+def test_a_bad_command_line_ends_the_launcher_process_with_one_line_and_exit_2():
+    result = launch("--rate", "0", timeout=60)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr == "colpitts_bringup: error: --rate must lie in [1, 1000000] steps per second, got 0.0\n"
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
