@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
-import subprocess
-import sys
+from contextlib import redirect_stderr, redirect_stdout
+from types import SimpleNamespace
 
 import pytest
 import yaml
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+from colpitts_analysis.cli import main
 from colpitts_analysis.simulated_bag import write_trajectory_bag
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -29,13 +31,11 @@ def good(tmp_path_factory):
 
 
 def _cli(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "colpitts_analysis", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
+    """``python -m colpitts_analysis ARGS`` in this process: (returncode, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        code = main([str(arg) for arg in args])
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def _one_line_error(result, *fragments):

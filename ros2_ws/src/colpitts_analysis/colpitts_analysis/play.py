@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from colpitts_analysis.bag import Bag, BagError
-from colpitts_graph.topics import PARAMETER_EVENTS_TOPIC, UNKNOWN_NODE_NAME
+from colpitts_graph.topics import PARAMETER_EVENTS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
 from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import message_class
 
@@ -65,19 +65,16 @@ class Player(Node):
     ``advertise``: only after ``refuse_live_topics``, since a running graph's nodes end their run as soon as a
     second publisher appears on a ring topic, before anything is published on it."""
 
-    def __init__(self, bag: Bag, topics: Sequence[str]) -> None:
+    def __init__(self, bag: Bag, classes: dict[str, type]) -> None:
         super().__init__(PLAYER_NODE)
-        self._bag, self._topics = bag, list(topics)
+        self._bag, self._classes = bag, classes  # topic -> message class (``message_classes``)
+        self._topics = list(classes)
         self.publishers_by_topic = {}
 
     def advertise(self) -> None:
         """Create the publishers."""
         offered = {t.name: t.offered_qos_profiles for t in self._bag.metadata.topics}
-        for topic in self._topics:
-            try:
-                cls = message_class(self._bag.topics[topic].type)
-            except DefinitionNotFoundError as error:
-                raise BagError(f"{self._bag.path}: cannot play {topic}: {error}") from None
+        for topic, cls in self._classes.items():
             self.publishers_by_topic[topic] = self.create_publisher(cls, topic, playback_qos(offered.get(topic, [])))
 
     def refuse_live_topics(self, within_s: float) -> None:
@@ -94,7 +91,7 @@ class Player(Node):
                     continue
                 infos = self.get_publishers_info_by_topic(topic)
                 others = [
-                    f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                    absolute_name(info.node_name, info.node_namespace)
                     for info in infos
                     if info.node_name != UNKNOWN_NODE_NAME
                 ]
@@ -122,6 +119,17 @@ class Player(Node):
                 time.sleep(0.02)
 
 
+def message_classes(bag: Bag, topics: Sequence[str]) -> dict[str, type]:
+    """The message class of each of ``topics``; BagError naming a topic whose type is not installed here."""
+    classes = {}
+    for topic in topics:
+        try:
+            classes[topic] = message_class(bag.topics[topic].type)
+        except DefinitionNotFoundError as error:
+            raise BagError(f"{bag.path}: cannot play {topic}: {error}") from None
+    return classes
+
+
 def play(
     bag: Bag,
     *,
@@ -139,10 +147,11 @@ def play(
     unknown = [t for t in chosen if t not in bag.topics]
     if unknown:
         raise BagError(f"{bag.path}: no topic {', '.join(unknown)} in the bag")
+    classes = message_classes(bag, chosen)  # before joining the domain: bad input costs no discovery wait
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     sent = dict.fromkeys(chosen, 0)
     try:
-        node = Player(bag, chosen)
+        node = Player(bag, classes)
         if not force:
             node.refuse_live_topics(LIVE_CHECK_S)
         node.advertise()
