@@ -17,6 +17,7 @@ import pytest
 import rclpy
 from foxglove_client import foxglove_client, receive, subscribe
 from mcap_ros2.reader import read_ros2_messages
+from node_processes import PRIVATE_DOMAIN
 from rclpy.node import Node
 
 from colpitts_bringup import launcher
@@ -137,7 +138,7 @@ def _free_port() -> int:
 def test_a_run_with_foxglove_streams_every_topic_and_records_log_time_equal_stamp(tmp_path):
     port, bag = _free_port(), tmp_path / "bag"
     command = [sys.executable, "-m", "colpitts_bringup", "--duration", "2", "--rtf", "1", "--enable-at", "0.5"]
-    command += ["--foxglove", str(port), "--foxglove-rate", "50", "--record", str(bag), "--json"]
+    command += ["--foxglove", str(port), "--foxglove-rate", "50", "--record", str(bag), "--json", *PRIVATE_DOMAIN]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         with foxglove_client(port, timeout_s=60) as (client, channels):
