@@ -1,7 +1,10 @@
-"""``python -m sso_tuner tune`` and ``experiments``: outputs, files, reproducibility, bad input (exit 2, one line)."""
+"""``python -m sso_tuner tune``, ``experiments`` and ``robustness``: outputs, files, reproducibility, bad input (exit 2,
+one line)."""
 
 import csv
+import dataclasses
 import json
+import os
 import subprocess
 import sys
 
@@ -9,7 +12,13 @@ import numpy as np
 import pytest
 
 from colpitts_core.batch import BatchEvaluator
+from colpitts_core.conditions import Conditions
+from colpitts_core.gains import Gains
+from colpitts_core.margin import delay_margin
+from colpitts_core.robust import ConditionSet, RobustObjective
 from colpitts_core.scenario import Scenario
+from sso_tuner import cli
+from sso_tuner.robustness import GAIN_SETS
 
 SHORT = ["--t-final", "3", "--population", "6", "--iterations", "3"]
 
@@ -115,3 +124,144 @@ def test_experiments_out_onto_a_file_is_refused_before_any_run(tmp_path):
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "--out" in done.stderr and "exists and is not a directory" in done.stderr
     assert existing.read_text() == "not a directory"
+
+
+def in_process(capsys, *argv: str) -> tuple[int, str, str]:
+    """``sso_tuner ARGV`` through the CLI's own ``main`` in this process: (status, stdout, stderr)."""
+    status = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+ROBUST = ["--robust-delays", "0..1", "--robust-mismatch", "0.05", "--robust-samples", "2", "--robust-seed", "1"]
+TINY = ["--dt", "0.002", "--t-final", "3", "--population", "5", "--iterations", "2"]
+
+
+def test_tune_on_the_robust_objective_states_it_and_reports_its_value(capsys, tmp_path):
+    out = tmp_path / "robust.json"
+    status, stdout, _ = in_process(capsys, "tune", *TINY, *ROBUST, "--noise-std", "0.01", "--json", "--out", str(out))
+    assert status == 0
+    record = json.loads(stdout)
+    assert json.loads(out.read_text()) == record
+    base = Scenario(dt=0.002, t_final=3.0, conditions=Conditions(noise_std=0.01))
+    conditions = ConditionSet(delays=(0, 1), mismatch=0.05, samples=2, seed=1)
+    objective = RobustObjective(conditions.scenarios(base))
+    assert record["tss"] == objective(np.array([[record["k1"], record["k3"]]]))[0]
+    assert record["objective"] == "mean tss" and record["robust"]["count"] == 4
+    assert record["robust"]["delays_steps"] == [0, 1] and record["robust"]["mismatch_samples"] == 2
+    assert all(c["noise_std"] == 0.01 for c in record["robust"]["conditions"])  # the scenario's noise, kept
+    assert record["nfev"] == 5 * (1 + 2 * 8)
+    status, text, _ = in_process(capsys, "tune", *TINY, *ROBUST, "--robust-objective", "worst")
+    assert status == 0 and "worst TSS over 4 conditions = " in text
+    assert "objective: worst TSS over 4 conditions: delays 0, 1 steps (0, 2 ms) x 2 slaves" in text
+    # Under given conditions without a set: the TSS of that scenario.
+    status, stdout, _ = in_process(capsys, "tune", *TINY, "--delay-steps", "3", "--json")
+    record = json.loads(stdout)
+    delayed = Scenario(dt=0.002, t_final=3.0, conditions=Conditions(delay_steps=3))
+    assert record["tss"] == BatchEvaluator(delayed)(np.array([[record["k1"], record["k3"]]]))[0]
+    assert record["objective"] == "tss" and record["robust"] is None and record["conditions"]["delay_steps"] == 3
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--robust-delays", "-1"], ["--robust-delays", ">= 0"]),
+        (["--robust-delays", "3..1"], ["--robust-delays", "A <= B"]),
+        (["--robust-delays", "1,1"], ["--robust-delays", "distinct"]),
+        (["--robust-delays", "0..1500"], ["--robust-delays", "< n_steps = 1500"]),
+        (["--robust-mismatch", "1"], ["--robust-mismatch", "< 1"]),
+        (["--robust-mismatch", "-0.1"], ["--robust-mismatch", ">= 0"]),
+        (["--robust-samples", "3"], ["--robust-samples", "needs --robust-mismatch"]),
+        (["--robust-mismatch", "0.05", "--robust-samples", "0"], ["--robust-samples", ">= 1"]),
+        (["--robust-objective", "worst"], ["--robust-objective", "needs a set"]),
+        (["--robust-objective", "median", "--robust-delays", "1"], ["--robust-objective", "invalid choice"]),
+        (["--robust-delays", "0,2", "--delay-steps", "1"], ["--robust-delays replaces --delay-steps"]),
+        (["--robust-mismatch", "0.05", "--mismatch", "0.01"], ["--robust-mismatch replaces"]),
+    ],
+)
+def test_tune_bad_robust_options_are_one_line_and_exit_2(capsys, args, words):
+    status, out, err = in_process(capsys, "tune", "--dt", "0.002", "--t-final", "3", *args)
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and all(word in err for word in words), err
+
+
+STUDY = [*TINY, "--robust-delays", "0,2", "--robust-samples", "2", "--eval-samples", "3"]
+STUDY += ["--margin-max-delay-steps", "30"]
+
+
+def test_robustness_writes_a_table_json_and_figures_that_agree(capsys, tmp_path):
+    status, out, err = in_process(capsys, "robustness", *STUDY, "--out", str(tmp_path / "study"))
+    assert status == 0, err
+    results = json.loads((tmp_path / "study" / "results.json").read_text())
+    table = (tmp_path / "study" / "table.md").read_text()
+    assert table in out
+    for name in ("delay.png", "mismatch.png", "margin.png"):
+        assert (tmp_path / "study" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    gain_sets = results["gain_sets"]
+    assert list(gain_sets) == ["paper", "nominal", "robust"]
+    assert (gain_sets["paper"]["k1"], gain_sets["paper"]["k3"]) == (1.4077e-07, 2.4982)
+    assert gain_sets["paper"]["tuning"] is None
+    # The tuned gains are those of lone tune runs with the same options.
+    for name, extra in (("nominal", []), ("robust", ["--robust-delays", "0,2", "--robust-mismatch", "0.05"])):
+        args = [*TINY, *extra, "--robust-samples", "2", "--robust-seed", "1"] if extra else TINY
+        _, lone, _ = in_process(capsys, "tune", *args, "--json")
+        assert (json.loads(lone)["k1"], json.loads(lone)["k3"]) == (gain_sets[name]["k1"], gain_sets[name]["k3"])
+    population = np.array([[g["k1"], g["k3"]] for g in gain_sets.values()])
+    base = Scenario(dt=0.002, t_final=3.0)
+    # TSS against delay, from separate evaluations; the ideal-loop column is delay 0.
+    for d in (0, 7, 20):
+        delayed = BatchEvaluator(dataclasses.replace(base, conditions=Conditions(delay_steps=d)))(population)
+        assert [results["delay"]["tss"][name][d] for name in gain_sets] == delayed.tolist()
+    assert results["delay"]["delays_ms"][20] == 40.0  # h = 2 ms
+    assert [g["tss_ideal"] for g in gain_sets.values()] == [results["delay"]["tss"][n][0] for n in gain_sets]
+    # TSS against mismatch at 10 %: the three held-out slaves, mean, best and worst.
+    slaves = ConditionSet(mismatch=0.1, samples=3, seed=100).scenarios(base)
+    at_10 = np.column_stack([BatchEvaluator(s)(population) for s in slaves])
+    for statistic, reduce in (("mean", np.mean), ("best", np.min), ("worst", np.max)):
+        np.testing.assert_allclose([results["mismatch"][statistic][n][10] for n in gain_sets], reduce(at_10, axis=1))
+    assert results["mismatch"]["worst"]["paper"][0] == results["delay"]["tss"]["paper"][0]
+    robust = RobustObjective(ConditionSet(delays=(0, 2), mismatch=0.05, samples=2, seed=1).scenarios(base))
+    assert [g["robust_objective"] for g in gain_sets.values()] == robust(population).tolist()
+    for name, gain_set in gain_sets.items():
+        margin = delay_margin(Gains(k1=gain_set["k1"], k3=gain_set["k3"]), base, max_delay_steps=30)
+        assert gain_set["delay_margin_steps"] == margin.delay_steps
+        row = next(line for line in table.splitlines() if line.startswith(f"| {GAIN_SETS[name]} |"))
+        assert f"| {gain_set['k3']:.6g} |" in row and f"| {gain_set['tss_ideal']:.4g} |" in row
+    # Seeded: the same options give the same numbers.
+    status, _, _ = in_process(capsys, "robustness", *STUDY, "--out", str(tmp_path / "again"))
+    again = json.loads((tmp_path / "again" / "results.json").read_text())
+    for data in (results, again):
+        for name in ("nominal", "robust"):
+            data["gain_sets"][name]["tuning"].pop("wall_s")
+    assert status == 0 and again == results
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--eval-samples", "0"], ["--eval-samples", ">= 1"]),
+        (["--margin-max-delay-steps", "1500"], ["--margin-max-delay-steps", "< n_steps = 1500"]),
+        (["--robust-mismatch", "2"], ["--robust-mismatch", "< 1"]),
+        (["--robust-delays", "0,5000"], ["--robust-delays", "longer than the run"]),
+        (["--population", "1"], ["--population"]),
+        (["--t-final", "0.03", "--robust-delays", "0", "--margin-max-delay-steps", "1"], ["--t-final", "delay swept"]),
+    ],
+)
+def test_robustness_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, words):
+    status, out, err = in_process(capsys, "robustness", "--dt", "0.002", "--t-final", "3", *args, "--out", "x")
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and all(word in err for word in words), err
+
+
+def test_robustness_refuses_a_file_or_a_non_empty_directory_before_any_work(capsys, tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("not a directory")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "table.md").write_text("an earlier study")
+    for out, words in ((taken, "exists and is not a directory"), (tmp_path / "full", "is not empty")):
+        status, stdout, err = in_process(capsys, "robustness", *STUDY, "--out", str(out))
+        assert status == 2 and stdout == "" and len(err.strip().splitlines()) == 1
+        assert "--out" in err and words in err, err
+    assert taken.read_text() == "not a directory" and os.listdir(tmp_path / "full") == ["table.md"]
+    status, _, err = in_process(capsys, "robustness", *TINY)
+    assert status == 2 and "--out" in err and "required" in err

@@ -6,7 +6,8 @@ admissible set), ``control`` (the backstepping law of section 3, step 3),
 ``conditions`` (the loop's transport delay, slave mismatch and measurement
 noise), ``simulate`` (the per-candidate reference path), ``cost`` (TSS, eq. 14),
 ``batch`` (TSS of a whole population in one call, under one or several
-scenarios), ``margin`` (the delay margin) and ``closed_form`` (the
+scenarios), ``robust`` (the mean or worst TSS over a set of conditions, a
+robust tuning objective), ``margin`` (the delay margin) and ``closed_form`` (the
 continuous-time TSS of the linear error dynamics). The ROS nodes, the tuner
 and the analysis all import these; none keeps a copy.
 """

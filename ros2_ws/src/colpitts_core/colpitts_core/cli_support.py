@@ -88,6 +88,15 @@ def output_directory(text: str) -> Path:
     return path
 
 
+def new_output_directory(text: str) -> Path:
+    """argparse type: a directory to create, or an empty one (so no file and nothing to overwrite; checked before any
+    work is done)."""
+    path = output_directory(text)
+    if path.is_dir() and any(path.iterdir()):
+        raise argparse.ArgumentTypeError(f"{text} is a directory that is not empty; name a new or an empty one")
+    return path
+
+
 def run(
     main: Callable[[Sequence[str] | None], int],
     argv: Sequence[str] | None,

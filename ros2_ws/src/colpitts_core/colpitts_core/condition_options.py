@@ -3,6 +3,9 @@
 ``add_condition_options`` adds ``--delay-steps``, ``--slave-params`` or ``--mismatch``, ``--noise-std`` and
 ``--noise-seed``; ``with_conditions`` makes them a scenario's ``Conditions`` (a bad value is one line naming the
 option); ``conditions_record`` and ``conditions_text`` say what a scenario's conditions are, as JSON and as words.
+``add_robust_options`` adds the set of conditions of a robust objective (``--robust-delays``, ``--robust-mismatch``,
+``--robust-samples``, ``--robust-seed``, ``--robust-objective``), ``robust_set_from`` makes it a ``ConditionSet``
+and ``condition_set_text`` says it in words.
 """
 
 from __future__ import annotations
@@ -13,7 +16,11 @@ import dataclasses
 from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, int_at_least, non_negative_finite
 from colpitts_core.conditions import Conditions, InvalidConditionsError, with_mismatch
 from colpitts_core.model import ColpittsParams
+from colpitts_core.robust import REDUCTIONS, ConditionSet
 from colpitts_core.scenario import InvalidScenarioError, Scenario
+
+ROBUST_SAMPLES = 8
+"""Mismatch samples of a robust objective when ``--robust-mismatch`` is given without ``--robust-samples``."""
 
 
 def _comma_floats(text: str, counts: tuple[int, ...]) -> tuple[float, ...]:
@@ -122,3 +129,103 @@ def conditions_text(record: dict, *, delay: bool = True) -> str:
         else f"noise sigma {record['noise_std']:g} (seed {record['noise_seed']})",
     ]
     return "conditions: " + "; ".join(parts)
+
+
+def delay_list(text: str) -> tuple[int, ...]:
+    """argparse type: delays in steps, ``A..B`` (A to B inclusive) or comma-separated, integers >= 0, distinct."""
+    parse = int_at_least(0)
+    if ".." in text:
+        first, last = (parse(part) for part in text.split("..", 1))
+        if first > last:
+            raise argparse.ArgumentTypeError(f"{text!r}: the range A..B needs A <= B")
+        return tuple(range(first, last + 1))
+    delays = tuple(parse(part) for part in text.split(","))
+    if len(set(delays)) != len(delays):
+        raise argparse.ArgumentTypeError(f"{text!r}: the delays must be distinct")
+    return delays
+
+
+def tolerance(text: str) -> float:
+    """argparse type: a relative tolerance in [0, 1) (0.05 = 5 %; the parameters stay > 0)."""
+    value = non_negative_finite(text)
+    if not value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be < 1 (parameters stay > 0), got {text!r}")
+    return value
+
+
+def add_robust_options(parser: ArgumentParser, *, defaults: ConditionSet | None = None) -> None:
+    """The set of conditions of a robust objective; ``defaults`` None: no set unless one is asked for."""
+    if defaults is None:
+        delays, mismatch, samples, seed = "none", "none", ROBUST_SAMPLES, 0
+    else:
+        delays = ",".join(map(str, defaults.delays)) or "the scenario's"
+        mismatch, samples, seed = f"{defaults.mismatch:g}", defaults.samples or ROBUST_SAMPLES, defaults.seed
+    parser.add_argument(
+        "--robust-delays",
+        type=delay_list,
+        metavar="A..B|D,D,...",
+        help=f"delays in steps of the robust objective's set, a range or a list (default {delays})",
+    )
+    parser.add_argument(
+        "--robust-mismatch",
+        type=tolerance,
+        metavar="TOL",
+        help="slaves in the set with each of a..e uniform within +-TOL of the master's, e.g. 0.05 "
+        f"(default {mismatch}; 0: none)",
+    )
+    parser.add_argument("--robust-samples", type=int_at_least(1), help=f"number of those slaves (default {samples})")
+    parser.add_argument(
+        "--robust-seed", type=int_at_least(0), help=f"seed of the slaves' parameters, >= 0 (default {seed})"
+    )
+    parser.add_argument(
+        "--robust-objective", choices=REDUCTIONS, help="the mean or the worst TSS over the set (default mean)"
+    )
+    parser.set_defaults(robust_defaults=defaults)
+
+
+def robust_set_from(args) -> tuple[ConditionSet | None, str]:
+    """The robust objective's set of the options and its reduction; (None, "mean") if none is asked for.
+
+    The set is the product of the delays and the slaves (``ConditionSet``). It replaces the scenario's delay and
+    slave, so ``--robust-delays`` with ``--delay-steps`` and ``--robust-mismatch`` with ``--slave-params`` or
+    ``--mismatch`` are refused; so are sample options without a tolerance and a reduction without a set.
+    """
+    defaults = args.robust_defaults
+
+    def given_or_default(value, name: str, fallback):
+        return value if value is not None else getattr(defaults, name, fallback)
+
+    delays = given_or_default(args.robust_delays, "delays", ())
+    tol = given_or_default(args.robust_mismatch, "mismatch", 0.0)
+    seed = given_or_default(args.robust_seed, "seed", 0)
+    for option, value in (("--robust-samples", args.robust_samples), ("--robust-seed", args.robust_seed)):
+        if value is not None and tol == 0.0:
+            raise UsageError(f"{option} needs --robust-mismatch TOL > 0")
+    if args.robust_delays is not None and getattr(args, "delay_steps", 0) != 0:
+        raise UsageError("--robust-delays replaces --delay-steps: give one of them")
+    if tol > 0.0 and (getattr(args, "slave_params", None) is not None or getattr(args, "mismatch", None) is not None):
+        raise UsageError("--robust-mismatch replaces --slave-params/--mismatch: give one of them")
+    if not delays and tol == 0.0:
+        if args.robust_objective is not None:
+            raise UsageError("--robust-objective needs a set: --robust-delays or --robust-mismatch")
+        return None, "mean"
+    samples = 0
+    if tol > 0.0:
+        samples = args.robust_samples or getattr(defaults, "samples", 0) or ROBUST_SAMPLES
+    return ConditionSet(delays=delays, mismatch=tol, samples=samples, seed=seed), args.robust_objective or "mean"
+
+
+def condition_set_text(conditions: ConditionSet, *, reduce: str, dt: float) -> str:
+    """One line saying a robust objective: its reduction and its set, e.g. ``objective: mean TSS over 8
+    conditions: delays 0, 20 steps (0, 20 ms) x 4 slaves with each of a..e within +-5 % (seed 1)``."""
+    parts = []
+    if conditions.delays:
+        steps = ", ".join(map(str, conditions.delays))
+        ms = ", ".join(f"{d * (dt * 1000.0):g}" for d in conditions.delays)
+        parts.append(f"delays {steps} steps ({ms} ms)")
+    if conditions.samples:
+        parts.append(
+            f"{conditions.samples} slaves with each of a..e within +-{conditions.mismatch * 100:g} % "
+            f"(seed {conditions.seed})"
+        )
+    return f"objective: {reduce} TSS over {conditions.size} conditions: " + " x ".join(parts)

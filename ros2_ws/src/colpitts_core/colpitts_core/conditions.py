@@ -41,7 +41,8 @@ class InvalidConditionsError(ValueError):
     """A loop condition is out of range; the message names the setting, its value and the bound."""
 
 
-def _whole(name: str, value: object) -> int:
+def whole_number(name: str, value: object) -> int:
+    """``value`` as an int if it is an integer (not a bool) >= 0, else ``InvalidConditionsError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InvalidConditionsError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
     if value < 0:
@@ -49,7 +50,8 @@ def _whole(name: str, value: object) -> int:
     return int(value)
 
 
-def _sigma(name: str, value: object) -> float:
+def non_negative_number(name: str, value: object) -> float:
+    """``value`` as a float if it is a finite real >= 0, else ``InvalidConditionsError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InvalidConditionsError(f"{name} must be a finite number, got {value!r}")
     if value < 0.0:
@@ -79,9 +81,9 @@ class Conditions:
     noise_seed: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "delay_steps", _whole("delay_steps", self.delay_steps))
-        object.__setattr__(self, "noise_std", _sigma("noise_std", self.noise_std))
-        object.__setattr__(self, "noise_seed", _whole("noise_seed", self.noise_seed))
+        object.__setattr__(self, "delay_steps", whole_number("delay_steps", self.delay_steps))
+        object.__setattr__(self, "noise_std", non_negative_number("noise_std", self.noise_std))
+        object.__setattr__(self, "noise_seed", whole_number("noise_seed", self.noise_seed))
         if self.slave_params is not None:
             if not isinstance(self.slave_params, ColpittsParams):
                 raise InvalidConditionsError(
@@ -126,10 +128,10 @@ def measurement_noise(*, seed: int, std: float, first_step: int, n_steps: int) -
     (NOISE_BLOCK, 6) standard normal array. The offline batch, the reference path and a live node asking block by
     block therefore see the same bits.
     """
-    seed = _whole("noise seed", seed)
-    std = _sigma("noise std", std)
-    first_step = _whole("first_step", first_step)
-    n_steps = _whole("n_steps", n_steps)
+    seed = whole_number("noise seed", seed)
+    std = non_negative_number("noise std", std)
+    first_step = whole_number("first_step", first_step)
+    n_steps = whole_number("n_steps", n_steps)
     first_block = first_step // NOISE_BLOCK
     end_block = -(-(first_step + n_steps) // NOISE_BLOCK)
     blocks = [

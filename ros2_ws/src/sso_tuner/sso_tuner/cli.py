@@ -4,7 +4,8 @@
 measurement noise. ``margin``: the delay margin of one pair of gains. ``tune``: one SSO or PSO run, printed
 (``--json``: one object), saved (``--out``) and optionally pushed to the running controller (``--push``).
 ``experiments``: the paper's protocol, seeded runs of both algorithms, a table, CSV, JSON and the convergence figure
-in a directory.
+in a directory. ``robustness``: the paper's, nominally tuned and robustly tuned gains under delay and mismatch, and
+their delay margins, as a table, JSON and figures in a new directory.
 """
 
 from __future__ import annotations
@@ -25,21 +26,31 @@ from colpitts_core.cli_support import (
     UsageError,
     finite_float,
     int_at_least,
+    new_output_directory,
     output_directory,
     output_file,
     positive_int,
     run,
 )
 from colpitts_core.closed_form import tss_closed_form
-from colpitts_core.condition_options import add_condition_options, conditions_record, conditions_text, with_conditions
+from colpitts_core.condition_options import (
+    add_condition_options,
+    add_robust_options,
+    condition_set_text,
+    conditions_record,
+    conditions_text,
+    robust_set_from,
+    with_conditions,
+)
 from colpitts_core.cost import divergence_message, divergence_step
 from colpitts_core.gains import Gains
 from colpitts_core.margin import DEFAULT_THRESHOLD, delay_margin
-from colpitts_core.optimize import InvalidBoundsError, gain_bounds
+from colpitts_core.optimize import InvalidBoundsError, InvalidConfigError, gain_bounds
 from colpitts_core.optimize.bounds import DEFAULT_K1_BOUNDS, DEFAULT_K3_BOUNDS
 from colpitts_core.scenario import InvalidScenarioError, Scenario
 from colpitts_core.simulate import simulate
 from colpitts_graph.params import ParameterServiceError, absolute_node_name, parameter_client_node
+from sso_tuner import robustness
 from sso_tuner.experiments import format_table, run_experiments, summarise, write_outputs
 from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
@@ -88,21 +99,28 @@ def add_tuning_options(parser: ArgumentParser, *, seed_help: str) -> None:
     add_scenario_options(parser)
 
 
-def setup_from(args, *, algorithm: str) -> TuningSetup:
-    """The ``TuningSetup`` of the options; a bad search box names its option."""
-    scenario = scenario_from(args)
+def setup_from(args, *, algorithm: str, scenario: Scenario | None = None, robust: bool = False) -> TuningSetup:
+    """The ``TuningSetup`` of the options (over ``scenario``, default that of the scenario options; with the
+    robust objective's set if ``robust``); a bad search box or set names its option."""
+    scenario = scenario or scenario_from(args)
     try:
         bounds = gain_bounds(k1=tuple(args.k1_bounds), k3=tuple(args.k3_bounds), b=scenario.params.b)
     except InvalidBoundsError as error:
         raise UsageError(f"--{error.name or 'k1'}-bounds: {error}") from None
-    return TuningSetup(
-        algorithm=algorithm,
-        seed=args.seed,
-        population=args.population,
-        iterations=args.iterations,
-        scenario=scenario,
-        bounds=bounds,
-    )
+    conditions, reduce = robust_set_from(args) if robust else (None, "mean")
+    try:
+        return TuningSetup(
+            algorithm=algorithm,
+            seed=args.seed,
+            population=args.population,
+            iterations=args.iterations,
+            scenario=scenario,
+            bounds=bounds,
+            conditions=conditions,
+            reduce=reduce,
+        )
+    except InvalidScenarioError as error:  # the base scenario is valid: a delay of the set is too long
+        raise UsageError(f"--robust-delays: {error}") from None
 
 
 def evaluate(args) -> int:
@@ -189,7 +207,7 @@ def margin_command(args) -> int:
 
 
 def tune_command(args) -> int:
-    setup = setup_from(args, algorithm=args.algorithm)
+    setup = setup_from(args, algorithm=args.algorithm, scenario=with_conditions(scenario_from(args), args), robust=True)
     target = checked_target(args.target) if args.push else None
     result = tune(setup)
     record = result_record(setup, result)
@@ -206,15 +224,25 @@ def tune_command(args) -> int:
         print(
             f"{setup.algorithm.upper()} (seed {setup.seed}, population {setup.population}, "
             f"{setup.iterations} iterations): k1 = {record['k1']:.6e}, k3 = {record['k3']:.6f}, "
-            f"TSS = {record['tss']:.10g}  ({record['nfev']} evaluations, {record['ndiverged']} of them diverged, "
-            f"{record['wall_s']:.2f} s)"
+            f"{objective_label(setup)} = {record['tss']:.10g}  ({record['nfev']} evaluations, "
+            f"{record['ndiverged']} of them diverged, {record['wall_s']:.2f} s)"
         )
+        print(conditions_text(record["conditions"]))
+        if setup.conditions is not None:
+            print(condition_set_text(setup.conditions, reduce=setup.reduce, dt=setup.scenario.dt))
         if target is not None and failure is None:
             print(f"pushed k1, k3 to {target}")
     if failure is not None:
         print(f"{PROG}: error: push to {target} failed: {failure}", file=sys.stderr)
         return PUSH_FAILED
     return 0
+
+
+def objective_label(setup: TuningSetup) -> str:
+    """``TSS``, or ``mean TSS over C conditions`` / ``worst TSS over C conditions``."""
+    if setup.conditions is None:
+        return "TSS"
+    return f"{setup.reduce} TSS over {setup.conditions.size} conditions"
 
 
 def checked_target(text: str) -> str:
@@ -243,6 +271,31 @@ def experiments_command(args) -> int:
         records = run_experiments(setup, runs=args.runs, evaluator=evaluator, on_iteration=bar.update)
     paths = write_outputs(args.out, records)
     print(format_table(records, summarise(records)), end="")
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def robustness_command(args) -> int:
+    setup = setup_from(args, algorithm="sso", robust=True)
+    n_steps = setup.scenario.n_steps
+    if not args.margin_max_delay_steps < n_steps:
+        raise UsageError(
+            f"--margin-max-delay-steps: {args.margin_max_delay_steps} must be < n_steps = {n_steps}: "
+            "the delay is longer than the run"
+        )
+    try:
+        study = robustness.StudySetup(
+            robust=setup,
+            eval_samples=args.eval_samples,
+            eval_seed=args.eval_seed,
+            margin_max_delay_steps=args.margin_max_delay_steps,
+        )
+    except InvalidConfigError as error:  # the options are valid one by one: the run is too short for the sweep
+        raise UsageError(f"--t-final: {error}") from None
+    with tqdm(total=2 * args.iterations, file=sys.stderr, desc="robustness", unit="it", leave=False) as bar:
+        results = robustness.run_study(study, on_iteration=bar.update)
+    paths = robustness.write_outputs(args.out, results)
+    print(robustness.format_table(results), end="")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0
 
@@ -280,6 +333,8 @@ def build_parser() -> ArgumentParser:
     p = commands.add_parser("tune", help="one SSO or PSO run; print, save and optionally push the gains")
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="sso", help="optimiser (default sso)")
     add_tuning_options(p, seed_help="seed of the run's random generator, >= 0 (default 0)")
+    add_condition_options(p)
+    add_robust_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--out", type=output_file, help="also save the JSON object to this file")
     p.add_argument(
@@ -306,6 +361,27 @@ def build_parser() -> ArgumentParser:
         help="output directory (default ./experiments_out)",
     )
     p.set_defaults(handler=experiments_command)
+
+    p = commands.add_parser(
+        "robustness",
+        help="the paper's, nominally and robustly tuned gains (SSO) under delay and mismatch, and their delay margins",
+    )
+    add_tuning_options(p, seed_help="seed of both SSO runs, >= 0 (default 0)")
+    add_robust_options(p, defaults=robustness.DEFAULT_ROBUST_SET)
+    p.add_argument(
+        "--eval-samples", type=positive_int, default=16, help="held-out slaves per mismatch tolerance (default 16)"
+    )
+    p.add_argument(
+        "--eval-seed", type=int_at_least(0), default=100, help="seed of the held-out slaves, >= 0 (default 100)"
+    )
+    p.add_argument(
+        "--margin-max-delay-steps",
+        type=int_at_least(0),
+        default=500,
+        help="delay margin searched over 0..N steps (default 500)",
+    )
+    p.add_argument("--out", type=new_output_directory, required=True, help="new or empty output directory")
+    p.set_defaults(handler=robustness_command)
     return parser
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from colpitts_core.batch import BatchEvaluator
-from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
+from sso_tuner.tuning import ALGORITHMS, TuningSetup, progress_callback, result_record, tune
 
 COLUMNS = ("k1", "k3", "tss", "nfev", "wall_s")
 STATISTICS = ("best", "worst", "mean", "std")
@@ -65,13 +65,7 @@ def run_experiments(
     """
     if evaluator is None:
         evaluator = BatchEvaluator(setup.scenario)
-    callback = None
-    if on_iteration is not None:
-
-        def callback(_result) -> None:
-            # Returns None whatever on_iteration returns (tqdm's update returns True at a refresh): never a stop.
-            on_iteration()
-
+    callback = progress_callback(on_iteration)
     records = []
     for algorithm in algorithms:
         for run in range(1, runs + 1):
