@@ -10,14 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from colpitts_bringup.launcher import (
-    NODE_PACKAGES,
-    RunConfig,
-    graph_already_there,
-    node_parameters,
-    node_specs,
-    write_parameter_files,
-)
+from colpitts_bringup.config import RunConfig
+from colpitts_bringup.node_arguments import NODE_PACKAGES, node_parameters, node_specs, write_parameter_files
+from colpitts_bringup.orchestration import graph_already_there
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
 from colpitts_bringup.summary import enable_step, summarize
 from colpitts_graph.container import ComponentError, load_node_class, main

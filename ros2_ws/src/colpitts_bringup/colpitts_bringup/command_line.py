@@ -1,0 +1,162 @@
+"""The launcher's command line: argparse -> ``CommandLine`` (the ``RunConfig`` and how to report the run).
+
+Everything that can be checked before a process starts is checked here or in
+``RunConfig``: one line and exit 2, nothing started.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from colpitts_bringup.config import DISCOVERY_S, LAYOUTS, RunConfig
+from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int
+from colpitts_core.condition_options import add_condition_options, with_conditions
+from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
+from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
+
+PROG = "colpitts_bringup"
+
+
+@dataclass(frozen=True)
+class CommandLine:
+    """What the command line asks for: the run, and how to report it (``--json``, ``--save-states FILE``)."""
+
+    config: RunConfig
+    as_json: bool = False
+    save_path: str | None = None
+
+
+def recorder_available() -> bool:
+    """Whether ``python -m colpitts_recorder`` can run here."""
+    try:
+        return importlib.util.find_spec("colpitts_recorder.__main__") is not None
+    except ImportError:
+        return False
+
+
+def _state(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"a state is three comma-separated numbers x,y,z, got {text!r}")
+    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+
+
+def parse_args(argv: Sequence[str] | None) -> CommandLine:
+    """What ``argv`` (None: ``sys.argv[1:]``) asks for; UsageError or ValueError naming what is wrong."""
+    parser = ArgumentParser(prog=PROG, description="Run the master-slave Colpitts synchronisation graph.")
+    parser.add_argument("--duration", type=finite_float, default=70.0, help="sim time to run, s (default 70)")
+    parser.add_argument("--rate", type=finite_float, default=1000.0, help="steps per second, 1/h (default 1000)")
+    parser.add_argument("--rtf", type=finite_float, default=1.0, help="real-time factor, 0 = as fast as possible")
+    parser.add_argument(
+        "--layout",
+        choices=LAYOUTS,
+        default="composed",
+        help="composed: the ring nodes in one container process (default); separate: one process per node",
+    )
+    parser.add_argument("--enable-at", type=finite_float, default=20.0, help="sim time of the enable call, s")
+    parser.add_argument("--params", metavar="FILE.yaml", help="a --ros-args --params-file for the nodes")
+    parser.add_argument(
+        "--namespace",
+        default="/",
+        metavar="NS",
+        help="run the graph under this ROS namespace (its topics, services, parameters, clock and recorder), so "
+        "that graphs on one domain do not hear each other (default: the root namespace)",
+    )
+    parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
+    parser.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=DEFAULT_PORT,
+        metavar="PORT",
+        help=f"serve the run live to Foxglove on a WebSocket at this port (default {DEFAULT_PORT}; 0: any free port, "
+        "the bridge logs which; colpitts_foxglove)",
+    )
+    parser.add_argument(
+        "--foxglove-host",
+        metavar="HOST",
+        help=f"with --foxglove: the address the server binds (default {DEFAULT_HOST}: this machine only)",
+    )
+    parser.add_argument(
+        "--foxglove-rate",
+        type=finite_float,
+        metavar="HZ",
+        help=f"with --foxglove: messages per second of sim time forwarded per topic (default {DEFAULT_RATE_HZ:g})",
+    )
+    parser.add_argument(
+        "--window",
+        type=positive_int,
+        default=DEFAULT_WINDOW,
+        help=f"steps the master may run ahead of the slave (default {DEFAULT_WINDOW})",
+    )
+    parser.add_argument(
+        "--lead",
+        type=int,
+        default=DEFAULT_LEAD,
+        help=f"real time: steps M_k is published before t_k (default {DEFAULT_LEAD}), < window",
+    )
+    parser.add_argument(
+        "--priority",
+        type=int,
+        default=0,
+        metavar="1..99",
+        help="real time only: run the ring nodes under SCHED_FIFO at this priority (needs the right)",
+    )
+    parser.add_argument(
+        "--discovery-window",
+        type=finite_float,
+        default=DISCOVERY_S,
+        metavar="S",
+        help=f"look this long for another graph on the domain before the ring starts (default {DISCOVERY_S} s: "
+        "Fast DDS re-announces participants every 3 s); shorter only on a domain known to be this run's alone",
+    )
+    parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
+    parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
+    add_condition_options(parser)
+    parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    args = parser.parse_args(argv)
+    if args.save_states is not None:
+        if not Path(args.save_states).resolve().parent.is_dir():
+            raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
+        if Path(args.save_states).is_dir():
+            raise ValueError(f"--save-states: {args.save_states} is a directory; name a file (.npz)")
+    if args.record is not None:
+        if not recorder_available():
+            raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
+        from colpitts_recorder.bag_writer import BagWriterError, check_new_bag_directory
+
+        try:  # before any process starts, not after every node was spawned
+            check_new_bag_directory(args.record)
+        except BagWriterError as error:
+            raise ValueError(f"--record: {error}") from None
+    if args.foxglove is None and (args.foxglove_host, args.foxglove_rate) != (None, None):
+        raise ValueError("--foxglove-host and --foxglove-rate need --foxglove")
+    config = RunConfig(
+        duration=args.duration,
+        rate_hz=args.rate,
+        rtf=args.rtf,
+        layout=args.layout,
+        enable_at=args.enable_at,
+        window=args.window,
+        lead=args.lead,
+        priority=args.priority,
+        discovery_window_s=args.discovery_window,
+        namespace=args.namespace,
+        params_file=args.params,
+        record_dir=args.record,
+        foxglove_port=args.foxglove,
+        foxglove_host=args.foxglove_host or DEFAULT_HOST,
+        foxglove_rate_hz=DEFAULT_RATE_HZ if args.foxglove_rate is None else args.foxglove_rate,
+        master_x0=args.master_x0,
+        slave_x0=args.slave_x0,
+    )
+    config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
+    if config.foxglove_port is not None:  # before any process starts, not once the bridge fails to bind
+        check_port_free(config.foxglove_host, config.foxglove_port)
+    return CommandLine(config, as_json=args.json, save_path=args.save_states)

@@ -1,0 +1,88 @@
+"""What one run of the graph is (``RunConfig``), validated as it is made: every bad value is refused before any
+process starts, in the words of the command line's options."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rclpy.exceptions import NameValidationException
+from rclpy.validate_namespace import validate_namespace
+
+from colpitts_bringup.params_file import check_params_file
+from colpitts_core.conditions import IDEAL, Conditions
+from colpitts_core.scenario import Scenario
+from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_RATE_HZ
+from colpitts_graph.node_support import RATE_RANGE_HZ
+from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, RING_DEPTH
+
+LAYOUTS = ("composed", "separate")
+# Another graph's nodes may take up to one participant re-announcement period of Fast DDS (3 s) to be
+# discovered (measured here: 0 to 3.1 s): by default the ring does not start before DISCOVERY_S have passed since
+# the launcher joined the domain (--discovery-window).
+DISCOVERY_S = 3.5
+
+
+def check_namespace(text: str) -> str:
+    """``text`` as an absolute ROS namespace (``run_a`` -> ``/run_a``), or ValueError naming what is wrong."""
+    namespace = text if text.startswith("/") else f"/{text}"
+    try:
+        validate_namespace(namespace)
+    except NameValidationException as error:
+        raise ValueError(f"--namespace: {text!r} is not a ROS namespace: {str(error).splitlines()[0]}") from None
+    return namespace
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run of the graph, validated at construction (the scenario checks duration, rate and enable time)."""
+
+    duration: float = 70.0
+    rate_hz: float = 1000.0
+    rtf: float = 1.0
+    layout: str = "composed"
+    enable_at: float = 20.0
+    window: int = DEFAULT_WINDOW
+    lead: int = DEFAULT_LEAD
+    priority: int = 0
+    discovery_window_s: float = DISCOVERY_S
+    namespace: str = "/"
+    params_file: str | None = None
+    record_dir: str | None = None
+    foxglove_port: int | None = None  # None: no live view
+    foxglove_host: str = DEFAULT_HOST
+    foxglove_rate_hz: float = DEFAULT_RATE_HZ
+    master_x0: tuple[float, ...] | None = None
+    slave_x0: tuple[float, ...] | None = None
+    conditions: Conditions = IDEAL
+
+    def __post_init__(self) -> None:
+        if self.layout not in LAYOUTS:
+            raise ValueError(f"--layout must be one of {', '.join(LAYOUTS)}, got {self.layout!r}")
+        low, high = RATE_RANGE_HZ
+        if not low <= self.rate_hz <= high:
+            raise ValueError(f"--rate must lie in [{low:.0f}, {high:.0f}] steps per second, got {self.rate_hz!r}")
+        if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
+            raise ValueError(f"need 0 <= --lead < --window <= {RING_DEPTH // 2}, got {self.lead} and {self.window}")
+        if self.priority and not (self.rtf > 0 and 1 <= self.priority <= 99):
+            raise ValueError(
+                "--priority needs 1..99 and --rtf > 0 (as fast as possible at real-time priority "
+                f"would starve the machine), got {self.priority} with rtf {self.rtf}"
+            )
+        if not self.rtf >= 0:
+            raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
+        if not 0 <= self.discovery_window_s <= 60:
+            raise ValueError(f"--discovery-window must lie in [0, 60] s, got {self.discovery_window_s!r}")
+        if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
+            raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
+        if not 0 < self.foxglove_rate_hz < float("inf"):
+            raise ValueError(f"--foxglove-rate must be > 0 messages per second, got {self.foxglove_rate_hz!r}")
+        self.scenario  # noqa: B018 - validates duration and enable time as whole steps
+        object.__setattr__(self, "namespace", check_namespace(self.namespace))
+        if self.params_file is not None:
+            check_params_file(self.params_file, namespace=self.namespace)
+
+    @property
+    def scenario(self) -> Scenario:
+        return Scenario(
+            dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at, conditions=self.conditions
+        )

@@ -1,0 +1,122 @@
+"""A run's configuration as its processes and their arguments: the ring nodes' parameters (``--params-file``
+documents, keyed by the nodes' full names) and the processes to start (``NodeSpec``), in either layout.
+
+``composed`` runs the three ring nodes in one node container process (``colpitts_graph.container``: one spin
+loop, intra-process delivery); ``separate`` runs one process per node. Either way they are the same node classes
+with the same parameters, so the run is the same scheme step for step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+
+from colpitts_bringup.config import RunConfig
+from colpitts_bringup.params_file import check_params_file, params_in_namespace
+from colpitts_bringup.processes import NodeSpec
+from colpitts_bringup.run_logs import log_path
+from colpitts_bringup.supervisor import RING_NODES, expected_endpoints
+from colpitts_graph.topics import (
+    CONTROL_TOPIC,
+    CONTROLLER_NODE,
+    FOXGLOVE_NODE,
+    MASTER_NODE,
+    MASTER_STATE_TOPIC,
+    RECORDER_NODE,
+    SLAVE_NODE,
+    SLAVE_STATE_TOPIC,
+    SYNC_ERROR_TOPIC,
+    absolute_name,
+    namespace_arguments,
+)
+
+CONTAINER = "colpitts_container"
+# Each ring node: the package run with ``python -m`` in the separate layout, the class the container loads.
+NODE_PACKAGES = {
+    MASTER_NODE: ("colpitts_master", "colpitts_master.master_node:MasterNode"),
+    SLAVE_NODE: ("colpitts_slave", "colpitts_slave.slave_node:SlaveNode"),
+    CONTROLLER_NODE: ("backstepping_controller", "backstepping_controller.controller_node:ControllerNode"),
+}
+
+
+def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
+    """The ring nodes' parameters as a ``--params-file`` document, keyed by the nodes' full names.
+
+    Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its
+    publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step. The loop's
+    conditions go to the nodes that realise them: the delay and the noise to the controller, the slave's own
+    parameters to the slave.
+    """
+    endpoints = expected_endpoints(recording=config.record_dir is not None, viewing=config.foxglove_port is not None)
+    scenario = config.scenario
+
+    def parameters(node: str, topic: str, initial_state: tuple[float, ...] | None) -> dict:
+        values = {
+            "rate_hz": float(config.rate_hz),
+            "min_subscribers": len(endpoints[topic][1]),
+            "publish_log": str(log_path(log_dir, node)),
+        }
+        if initial_state is not None:
+            values["initial_state"] = [float(v) for v in initial_state]
+        return values
+
+    master = parameters(MASTER_NODE, MASTER_STATE_TOPIC, config.master_x0)
+    master |= {"rtf": float(config.rtf), "steps": scenario.n_steps, "window": config.window, "lead": config.lead}
+    conditions = config.conditions
+    slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0)
+    if conditions.slave_params is not None:
+        slave |= dict(zip("abcde", conditions.slave_params.as_tuple()))
+    controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {
+        "sync_error_min_subscribers": len(endpoints[SYNC_ERROR_TOPIC][1]),
+        "enable_step": scenario.enable_step,
+        "delay_steps": conditions.delay_steps,
+        "noise_std": conditions.noise_std,
+        "noise_seed": conditions.noise_seed,
+    }
+    by_node = {MASTER_NODE: master, SLAVE_NODE: slave, CONTROLLER_NODE: controller}
+    return {absolute_name(node, config.namespace): {"ros__parameters": values} for node, values in by_node.items()}
+
+
+def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ...]:
+    """The run's --params-file documents in ``log_dir``: the launcher's, then the user's ``--params`` (which
+    overrides it) with its keys in the run's namespace."""
+    files = [(log_dir / "parameters.yaml", node_parameters(config, log_dir=log_dir))]
+    if config.params_file is not None:
+        user = check_params_file(config.params_file, namespace=config.namespace)
+        files.append((log_dir / "user_parameters.yaml", params_in_namespace(user, config.namespace)))
+    for path, document in files:
+        path.write_text(yaml.safe_dump(document))
+    return tuple(path for path, _ in files)
+
+
+def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeSpec]:
+    """The processes of a run: the ring (one container, or one process per node), the live view's bridge and,
+    when recording, the recorder last, all in the run's namespace. Every ring process gets ``params_files`` in
+    order."""
+    in_namespace = namespace_arguments(config.namespace)
+    ros_args = ("--ros-args", *in_namespace)
+    for path in params_files:
+        ros_args += ("--params-file", str(path))
+    if config.layout == "composed":
+        components = tuple(NODE_PACKAGES[node][1] for node in RING_NODES)
+        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), config.priority, RING_NODES)]
+    else:
+        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, config.priority, (node,)) for node in RING_NODES]
+    if config.foxglove_port is not None:
+        bridge_parameters = {
+            "port": config.foxglove_port,
+            "host": config.foxglove_host,
+            "forward_rate_hz": float(config.foxglove_rate_hz),
+        }
+        bridge_args = (
+            "--ros-args",
+            *in_namespace,
+            *(a for k, v in bridge_parameters.items() for a in ("-p", f"{k}:={v}")),
+        )
+        specs.append(NodeSpec(FOXGLOVE_NODE, "colpitts_foxglove", bridge_args, nodes=(FOXGLOVE_NODE,)))
+    if config.record_dir is not None:
+        recorder_args = (config.record_dir, "--ros-args", *in_namespace) if in_namespace else (config.record_dir,)
+        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, nodes=(RECORDER_NODE,)))
+    return specs

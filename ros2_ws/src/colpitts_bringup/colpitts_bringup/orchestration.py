@@ -1,0 +1,378 @@
+"""Running the graph once (``launch``): start its processes, supervise the run, stop them, summarise.
+
+Phases: start the processes; wait until the graph is connected (polling
+services and endpoints, no fixed sleeps); enable at once if --enable-at is 0;
+start the slave (S_0) and the master; supervise from the nodes' heartbeats
+(enable ahead of --enable-at, which the controller applies exactly at that
+step; notice a dead process within 0.1 s, a frozen node within
+``FROZEN_AFTER_S``, a stalled ring within ``STALL_TIMEOUT_S``; a status line on
+a terminal); stop the ring with SIGINT (then SIGTERM, SIGKILL), the recorder
+last; read the nodes' publish logs and summarise them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import tempfile
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import SetBool, Trigger
+
+from colpitts_bringup.config import RunConfig
+from colpitts_bringup.node_arguments import node_specs, write_parameter_files
+from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
+from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, read_run
+from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
+from colpitts_bringup.summary import save_states, summarize
+from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
+from colpitts_core.cli_support import USAGE_ERROR
+from colpitts_core.condition_options import conditions_record
+from colpitts_core.cost import divergence_message
+from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
+from colpitts_graph.spinner import Spinner
+from colpitts_graph.topics import (
+    CONTROLLER_NODE,
+    FOXGLOVE_NODE,
+    RECORDER_NODE,
+    SLAVE_NODE,
+    SUPERVISOR_NODE,
+    absolute_name,
+)
+
+CONNECT_TIMEOUT_S = 60.0
+STALL_TIMEOUT_S = 10.0
+SERVICE_TIMEOUT_S = 10.0
+DEATH_POLL_S = 0.1
+FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_S, so noticed within 1 s
+ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
+# The launcher looks PRE_SPAWN_LOOK_S for another graph before it starts any process, and again until the
+# discovery window (``RunConfig.discovery_window_s``) is over before it starts the ring.
+PRE_SPAWN_LOOK_S = 0.5
+RUN_FAILED = 1
+
+_signals_received: list[int] = []
+
+
+class RunError(Exception):
+    """The run cannot go on (a node died, the graph did not connect, the ring stalled); the message says why."""
+
+
+class DomainInUseError(Exception):
+    """Another graph's nodes are on this ROS domain; the message names them and says how to avoid it."""
+
+
+class ParametersRefusedError(Exception):
+    """A node refused its parameters when it was made (its own line on stderr says which and why)."""
+
+
+GRAPH_NODES = (*RING_NODES, RECORDER_NODE, FOXGLOVE_NODE, SUPERVISOR_NODE)
+
+
+def graph_already_there(counts: Counter[str], *, own: set[str]) -> list[str]:
+    """The names of a run's nodes that ``counts`` (nodes per name on the domain) holds besides this run's ``own``
+    (before its processes start: its supervisor only)."""
+    return [name for name in GRAPH_NODES if counts[name] > (name in own)]
+
+
+def look_for_another_graph(node: SupervisorNode) -> None:
+    """DomainInUseError if another graph's nodes show up within ``PRE_SPAWN_LOOK_S`` (the middleware discovers in
+    its own threads: nothing to spin)."""
+    end = time.monotonic() + PRE_SPAWN_LOOK_S
+    while time.monotonic() < end and not _signals_received:
+        refuse_if_domain_in_use(node, own={SUPERVISOR_NODE})
+        time.sleep(0.05)
+
+
+def refuse_if_domain_in_use(node: SupervisorNode, *, own: set[str]) -> None:
+    """DomainInUseError if another graph's nodes are in this run's namespace on the domain (``own``: this run's
+    nodes there now)."""
+    found = graph_already_there(node.node_counts(), own=own)
+    if found:
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        names = ", ".join(absolute_name(name, node.get_namespace()) for name in found)
+        raise DomainInUseError(
+            f"another graph is running on ROS_DOMAIN_ID {domain} (found {names}); "
+            "stop it, or run this one with another ROS_DOMAIN_ID or --namespace"
+        )
+
+
+class RunDriver:
+    """Drives one run through its phases: spins the supervisor while watching the node processes and their
+    heartbeats."""
+
+    def __init__(
+        self,
+        config: RunConfig,
+        node: SupervisorNode,
+        processes: list[NodeProcess],
+        *,
+        late_steps: LateStepCounter,
+        status_line: StatusLine,
+        discovery_end: float,
+    ) -> None:
+        self.config, self.node, self.processes = config, node, processes
+        self.late_steps, self.status_line = late_steps, status_line
+        self.spinner = Spinner([node])
+        self._enable_future = None
+        self.discovery_end = discovery_end
+
+    def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
+        """Spin until ``condition()`` is truthy; RunError on a dead node or after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        next_poll = 0.0
+        while not (result := condition()):
+            now = time.monotonic()
+            if now >= next_poll:
+                self.check_alive()
+                if now > deadline:
+                    raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
+                next_poll = now + DEATH_POLL_S
+            self.spinner.spin_once(DEATH_POLL_S)
+        return result
+
+    def check_alive(self) -> None:
+        """KeyboardInterrupt after SIGINT/SIGTERM; RunError if a node process has ended."""
+        if _signals_received:
+            raise KeyboardInterrupt
+        dead = first_dead(self.processes)
+        if dead is not None and dead.exit_status() == BAD_PARAMETER_EXIT_STATUS:
+            raise ParametersRefusedError(f"{dead.spec.label} refused its parameters (its line above says why)")
+        if dead is not None:
+            raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+
+    def discovery_over(self) -> bool:
+        """DomainInUseError on another graph's nodes; whether the discovery window (``--discovery-window``) is
+        over."""
+        own = {SUPERVISOR_NODE, *(name for process in self.processes for name in process.spec.nodes)}
+        refuse_if_domain_in_use(self.node, own=own)
+        return time.monotonic() >= self.discovery_end
+
+    def check_heartbeats(self) -> None:
+        """RunError naming the ring nodes (and their process) that sent no heartbeat for ``FROZEN_AFTER_S``."""
+        silent = self.node.silent(longer_than_s=FROZEN_AFTER_S)
+        if silent:
+            holders = sorted(
+                f"{p.spec.label}, pid {p.popen.pid}" for p in self.processes if set(p.spec.nodes) & set(silent)
+            )
+            raise RunError(
+                f"no heartbeat from {', '.join(silent)} for {FROZEN_AFTER_S} s: frozen? ({'; '.join(holders)})"
+            )
+
+    def call(self, client, request, *, timeout_s: float = SERVICE_TIMEOUT_S):
+        """Call a service and wait for the response while watching the processes."""
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout_s=timeout_s, what=lambda: f"no response from {client.srv_name}")
+        return future.result()
+
+    def pause(self, seconds: float) -> None:
+        """Keep spinning (and watching) for ``seconds``: the pause between two polls of a refusing service."""
+        end = time.monotonic() + seconds
+        self.spin_until(lambda: time.monotonic() >= end, timeout_s=seconds + 1.0, what=lambda: "pause")
+
+    def call_until_success(self, client, request, *, timeout_s: float):
+        """Call a Trigger service until it answers success (a node refuses while it is not connected)."""
+        deadline = time.monotonic() + timeout_s
+        while not (response := self.call(client, request)).success:
+            if time.monotonic() > deadline:
+                raise RunError(f"{client.srv_name} refused for {timeout_s:.0f} s: {response.message}")
+            self.pause(0.05)
+        return response
+
+    def request_enable(self) -> None:
+        """Enable the controller now, without waiting: the supervisor keeps watching while the call is in flight."""
+        self._enable_future = self.node.enable.call_async(SetBool.Request(data=True))
+
+    @property
+    def enable_message(self) -> str | None:
+        """The enable service's answer, once it came (polled: the spinner runs no done-callbacks)."""
+        future = self._enable_future
+        return future.result().message if future is not None and future.done() else None
+
+    def execute(self) -> None:
+        """Connect, start, supervise to the last step."""
+        node, scenario = self.node, self.config.scenario
+        self.spin_until(
+            lambda: node.connection_gap() is None,
+            timeout_s=CONNECT_TIMEOUT_S,
+            what=lambda: f"graph not connected: {node.connection_gap()}",
+        )
+        # Until the discovery window is over, another graph may still show up; its services would answer this
+        # run's calls and its nodes hear this run's messages.
+        window = self.config.discovery_window_s
+        self.spin_until(self.discovery_over, timeout_s=window + 1.0, what=lambda: "the discovery window")
+        n, enable_step = scenario.n_steps, scenario.enable_step
+        enable_requested = enable_step == 0
+        if enable_requested:
+            self.request_enable()
+            self.spin_until(lambda: self.enable_message, timeout_s=SERVICE_TIMEOUT_S, what=lambda: "no enable response")
+        self.call_until_success(node.slave_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
+        self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
+        # The controller applies an early request at exactly enable_step (and waits there for a late one).
+        request_from = enable_step - round(ENABLE_AHEAD_S * self.config.rate_hz)
+        progress, progress_at, next_poll = None, time.monotonic(), 0.0
+        status_at, status_step = time.monotonic(), 0
+        while not all(node.step_of(name) >= n for name in RING_NODES):
+            self.spinner.spin_once(DEATH_POLL_S)
+            if not enable_requested and node.step_of(CONTROLLER_NODE) >= request_from:
+                enable_requested = True
+                self.request_enable()
+            now = time.monotonic()
+            if now >= next_poll:
+                self.check_alive()
+                self.check_heartbeats()
+                steps = tuple(node.step_of(name) for name in RING_NODES)
+                if steps != progress:
+                    progress, progress_at = steps, now
+                elif now - progress_at > STALL_TIMEOUT_S:
+                    where = ", ".join(f"{name} at step {step}" for name, step in zip(RING_NODES, steps))
+                    raise RunError(f"ring stalled for {STALL_TIMEOUT_S:.0f} s: {where}")
+                next_poll = now + DEATH_POLL_S
+            if self.status_line.active and now - status_at >= STATUS_PERIOD_S:
+                slave_step = node.step_of(SLAVE_NODE)
+                self.show_status(rate_hz=(slave_step - status_step) / (now - status_at))
+                status_at, status_step = now, slave_step
+        self.spin_until(
+            lambda: self.enable_message is not None,
+            timeout_s=SERVICE_TIMEOUT_S,
+            what=lambda: "no response from the enable service",
+        )
+        if node.recorder_counts is not None:
+            self.wait_for_recorder()
+
+    def show_status(self, *, rate_hz: float) -> None:
+        """One refresh of the status line from the latest heartbeats and the logs' late steps."""
+        controller = self.node.heartbeats[CONTROLLER_NODE].values
+        self.status_line.show(
+            status_text(
+                t=max(self.node.step_of(SLAVE_NODE), 0) * self.config.scenario.dt,
+                rate_hz=rate_hz,
+                error_norm=float(controller.get("error_norm", "nan")),
+                enabled=controller.get("enabled") == "True",
+                late=self.late_steps.update() if self.config.rtf > 0 else None,
+            )
+        )
+
+    def wait_for_recorder(self) -> None:
+        """Keep the publishers alive until the recorder wrote every step: an exiting publisher takes its
+        unacknowledged samples along. RunError if the recorder makes no progress for ``STALL_TIMEOUT_S``."""
+        expected, node = self.node.recorder_expected(self.config.scenario.n_steps), self.node
+        last, progress_at = None, time.monotonic()
+        while True:
+            counts = json.loads(
+                self.call_until_success(node.recorder_counts, Trigger.Request(), timeout_s=SERVICE_TIMEOUT_S).message
+            )
+            missing = {topic: n - counts.get(topic, 0) for topic, n in expected.items() if counts.get(topic, 0) < n}
+            if not missing:
+                return
+            if counts != last:
+                last, progress_at = counts, time.monotonic()
+            elif time.monotonic() - progress_at > STALL_TIMEOUT_S:
+                raise RunError(f"the recorder is missing messages: {missing}")
+            self.pause(0.05)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGINT (Ctrl-C) or SIGTERM: noted here, acted on by the supervision loop (``RunDriver.check_alive``).
+
+    Raising KeyboardInterrupt from the handler could land inside an rclpy binding, which turns it into a
+    RuntimeError and a traceback.
+    """
+    _signals_received.append(signum)
+
+
+@dataclass(frozen=True)
+class LaunchResult:
+    """How a run ended: its exit status, its summary (when the run got to its last step and its logs were
+    complete) and, unless the status is 0, why it failed."""
+
+    status: int
+    summary: dict | None = None
+    error: str | None = None
+
+    def __post_init__(self) -> None:
+        if (self.status == 0) != (self.error is None):
+            raise ValueError(f"a run fails (status {self.status}) exactly when it says why (error {self.error!r})")
+        if self.status == 0 and self.summary is None:
+            raise ValueError("a run that succeeded has a summary")
+
+
+def launch(config: RunConfig, *, save_path: str | None = None, status_line: StatusLine | None = None) -> LaunchResult:
+    """Run the graph once; a run that diverged fails with its summary and the step where it diverged."""
+    for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
+        signal.signal(sig, _interrupt)
+    # Before rclpy starts its threads, so that they inherit it: FIFO nodes must not starve the liveness checks.
+    if config.priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
+    status_line = status_line or StatusLine(sys.stdout, active=False)
+    with tempfile.TemporaryDirectory(prefix="colpitts_run_") as tmp:
+        log_dir = Path(tmp)
+        params_files = write_parameter_files(config, log_dir=log_dir)
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = SupervisorNode(
+            recording=config.record_dir is not None,
+            viewing=config.foxglove_port is not None,
+            namespace=config.namespace,
+        )
+        discovery_end = time.monotonic() + config.discovery_window_s
+        try:
+            look_for_another_graph(node)
+        except DomainInUseError as error:
+            node.destroy_node()
+            rclpy.try_shutdown()
+            return LaunchResult(USAGE_ERROR, error=str(error))
+        processes = [NodeProcess(spec) for spec in node_specs(config, params_files=params_files)]
+        ring = [p for p in processes if p.name != RECORDER_NODE]
+        recorder = [p for p in processes if p.name == RECORDER_NODE]
+        status, error = 0, None
+        driver = RunDriver(
+            config,
+            node,
+            processes,
+            late_steps=LateStepCounter(log_dir),
+            status_line=status_line,
+            discovery_end=discovery_end,
+        )
+        try:
+            driver.execute()
+        except RunError as failure:
+            status, error = RUN_FAILED, str(failure)
+        except (DomainInUseError, ParametersRefusedError) as refusal:
+            status, error = USAGE_ERROR, str(refusal)
+        except KeyboardInterrupt:
+            status, error = 130, "interrupted"
+        finally:
+            status_line.clear()
+            stopped = stop(ring)
+            stopped.update(stop(recorder, grace_s=30.0))
+            driver.spinner.close()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        if status != 0:
+            return LaunchResult(status, error=error)
+        failed = {p.spec.label: stopped[p.name] for p in processes if stopped[p.name] != 0}
+        if failed:
+            ended = "; ".join(f"{label} ended with {describe_status(code)}" for label, code in failed.items())
+            return LaunchResult(RUN_FAILED, error=ended)
+        scenario = config.scenario
+        try:
+            record, stats = read_run(log_dir, n_steps=scenario.n_steps, dt=scenario.dt, rtf=config.rtf)
+        except IncompleteLogError as incomplete:
+            return LaunchResult(RUN_FAILED, error=f"the run is incomplete: {incomplete}")
+    if save_path is not None:
+        save_states(save_path, record)
+    bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
+    summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
+    summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
+    summary["enable_response"] = driver.enable_message
+    if summary["diverged_at_step"] is not None:
+        return LaunchResult(RUN_FAILED, summary, divergence_message(summary["diverged_at_step"], summary["dt"]))
+    return LaunchResult(0, summary)
