@@ -28,13 +28,13 @@ def _coupled(t: float, y: np.ndarray, params, u: float) -> np.ndarray:
 
 def solve_ivp_tss(k1: float, k3: float, scenario: Scenario, *, rtol: float = 1e-10, atol: float = 1e-12) -> float:
     """TSS of one candidate, integrating every held-input step with ``solve_ivp``."""
-    a, b, _, d, e = scenario.params.as_tuple()
+    params = scenario.params.as_tuple()
     n, h = scenario.n_steps, scenario.dt
     states = np.empty((n + 1, 6))
     states[0] = (*scenario.master_x0, *scenario.slave_x0)
     for k in range(n):
         y = states[k]
-        u = control_input(*y, k1, k3, a, b, d, e) if k >= scenario.enable_step else 0.0
+        u = control_input(*y, k1, k3, params) if k >= scenario.enable_step else 0.0
         sol = solve_ivp(
             _coupled, (k * h, (k + 1) * h), y, method="RK45", rtol=rtol, atol=atol, args=(scenario.params, float(u))
         )

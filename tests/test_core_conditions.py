@@ -74,7 +74,7 @@ def test_delay_mismatch_and_noise_semantics_by_hand():
     for k in range(50):
         j = k - d  # the step whose measurements reach the slave at step k
         measured = (*(run.master[j] + noise[j, :3]), *(run.slave[j] + noise[j, 3:]))
-        expected = control_input(*measured, k1, k3, a, b, dd, e) if j >= k_on else 0.0
+        expected = control_input(*measured, k1, k3, (a, b, c, dd, e)) if j >= k_on else 0.0
         assert run.u[k] == expected, k
         np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], expected, 0.01, *MISMATCH.as_tuple()))
         np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, a, b, c, dd, e))

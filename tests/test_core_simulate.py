@@ -43,7 +43,7 @@ def test_scheme_holds_u_over_the_step_and_is_off_before_the_enable_step():
     assert run.master.shape == run.slave.shape == (51, 3) and run.u.shape == (50,)
     assert np.all(run.u[:20] == 0.0) and np.all(run.u[20:] != 0.0)
     for k in (0, 19, 20, 35):
-        u = control_input(*run.master[k], *run.slave[k], 0.1, 2.0, a, b, d, e) if k >= 20 else 0.0
+        u = control_input(*run.master[k], *run.slave[k], 0.1, 2.0, (a, b, c, d, e)) if k >= 20 else 0.0
         assert run.u[k] == u
         np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], u, 0.01, a, b, c, d, e))
         np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, a, b, c, d, e))

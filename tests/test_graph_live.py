@@ -159,11 +159,11 @@ def test_live_gain_change_from_another_process_applies_from_the_next_step(live):
     assert changed > summary["enable_step"]
     assert np.all(states["gains"][:changed] == PAPER_K) and np.all(states["gains"][changed:] == (PAPER_K[0], 0, NEW_K3))
     # U of the steps around the change: recomputed from the received states with the gains of each step.
-    a, b, _, d, e = PAPER_PARAMS.as_tuple()
+    params = PAPER_PARAMS.as_tuple()
     m, s = states["master"], states["slave"]
     for k in range(changed - 5, changed + 5):
         k1, _, k3 = states["gains"][k]
-        expected = control_input(*m[k], *s[k], k1, k3, a, b, d, e) if states["enabled"][k] else 0.0
+        expected = control_input(*m[k], *s[k], k1, k3, params) if states["enabled"][k] else 0.0
         assert states["u"][k] == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 

@@ -135,7 +135,7 @@ class ControllerNode(Node):
         # time, not "now + poll": the spinner calls on_deadline only once the time it was given has passed.
         self._retry_at: float | None = None
         self._b = PAPER_PARAMS.b
-        self._a, _, _, self._d, self._e = PAPER_PARAMS.as_tuple()
+        self._params = PAPER_PARAMS.as_tuple()
         try:
             self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
         except InvalidGainsError as error:
@@ -303,7 +303,7 @@ class ControllerNode(Node):
                     wxm, wym, wzm, wxs, wys, wzs = self._noise(j)
                     xm, ym, zm, xs, ys, zs = xm + wxm, ym + wym, zm + wzm, xs + wxs, ys + wys, zs + wzs
                 k1, _, k3 = self._gains
-                u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._a, self._b, self._d, self._e)
+                u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._params)
                 check_finite(self, "control input", j, (u,))
             self._next_step = j + 1
             self._publish(j + self._delay, u, enabled, measured=j)

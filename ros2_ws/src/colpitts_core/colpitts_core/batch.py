@@ -76,7 +76,7 @@ def _tss_kernel(
         m = hi - lo
         master = masters[master_of[cond]]
         noisy = noise_of[cond] >= 0
-        a, b, d, e = law_params[cond, 0], law_params[cond, 1], law_params[cond, 3], law_params[cond, 4]
+        law = (law_params[cond, 0], law_params[cond, 1], law_params[cond, 2], law_params[cond, 3], law_params[cond, 4])
         sa, sb, sc = slave_params[cond, 0], slave_params[cond, 1], slave_params[cond, 2]
         sd, se = slave_params[cond, 3], slave_params[cond, 4]
         ring_size = delays[cond] + 1
@@ -112,9 +112,7 @@ def _tss_kernel(
             applied = ring[(i + 1) % ring_size]  # computed at step k - delay (the same row without delay)
             in_final = k >= final_step
             for j in range(m):
-                computed[j] = control_input(
-                    xm, ym, zm, xs[j] + nxs, ys[j] + nys, zs[j] + nzs, gain1[j], gain3[j], a, b, d, e
-                )
+                computed[j] = control_input(xm, ym, zm, xs[j] + nxs, ys[j] + nys, zs[j] + nzs, gain1[j], gain3[j], law)
                 x, y, z = rk4_step(xs[j], ys[j], zs[j], applied[j], h, sa, sb, sc, sd, se)
                 xs[j], ys[j], zs[j] = x, y, z
                 e1, e2, e3 = xn - x, yn - y, zn - z

@@ -17,18 +17,32 @@ from colpitts_core.model import nonlinearity
 
 
 @register_jitable
-def control_input(xm, ym, zm, xs, ys, zs, k1, k3, a, b, d, e):
-    """U from the master state (xm, ym, zm) and the slave state (xs, ys, zs).
+def law_coefficients(k1, b, d):
+    """The law's coefficients (c_w2, c_e3) of w2 and e3 for the gain ``k1`` and the parameters ``b``, ``d``.
 
+    c_w2 = k1^2 - b k1 + d k1 and c_e3 = d k1 - k1 + b k1^2 - k1^3 - 2 d k1^2 - d^2 k1, as printed; the closed form
+    (``closed_form.error_dynamics_matrix``) uses the same two.
+    """
+    c_w2 = k1 * k1 - b * k1 + d * k1
+    c_e3 = d * k1 - k1 + b * k1 * k1 - k1 * k1 * k1 - 2.0 * d * k1 * k1 - d * d * k1
+    return c_w2, c_e3
+
+
+@register_jitable
+def control_input(xm, ym, zm, xs, ys, zs, k1, k3, params):
+    """U from the master state (xm, ym, zm), the slave state (xs, ys, zs), the gains and ``params``.
+
+    ``params`` is the tuple ``(a, b, c, d, e)`` of the nominal oscillator parameters
+    (``ColpittsParams.as_tuple()``), as ``rk4_step`` takes them; the law does not use c.
     Works elementwise on floats or numpy arrays. ``F(z_t - e3)`` is evaluated
     as ``F(zs)``: z_t - e3 is the slave's z by definition of e3, and using it
     directly spares the rounding of subtracting e3 back off.
     """
+    a, b, _, d, e = params
     e1 = xm - xs
     e2 = ym - ys
     e3 = zm - zs
     w2 = e2 + k1 * e3
     w3 = e1
-    c_w2 = k1 * k1 - b * k1 + d * k1
-    c_e3 = d * k1 - k1 + b * k1 * k1 - k1 * k1 * k1 - 2.0 * d * k1 * k1 - d * d * k1
+    c_w2, c_e3 = law_coefficients(k1, b, d)
     return -a * nonlinearity(zm, e) + a * nonlinearity(zs, e) + k3 * w3 + c_w2 * w2 + c_e3 * e3

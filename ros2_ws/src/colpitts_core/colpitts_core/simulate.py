@@ -52,7 +52,7 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     """Run the sampled-data scheme for one set of gains under the scenario's conditions (the reference path)."""
     if gains.b != scenario.params.b:
         raise ValueError(f"gains were checked against b = {gains.b}, the scenario has b = {scenario.params.b}")
-    a, b, c, d, e = scenario.params.as_tuple()
+    params = scenario.params.as_tuple()
     slave_params = scenario.slave_params.as_tuple()
     conditions = scenario.conditions
     n, h, k_on, delay = scenario.n_steps, scenario.dt, scenario.enable_step, conditions.delay_steps
@@ -79,8 +79,8 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
             states = tuple(s + w for s, w in zip(states, noise[k % NOISE_BLOCK]))
         measured.append(states)
         if k - delay >= k_on:
-            u[k] = control_input(*measured[0], gains.k1, gains.k3, a, b, d, e)
-        xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, a, b, c, d, e)
+            u[k] = control_input(*measured[0], gains.k1, gains.k3, params)
+        xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, *params)
         xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, *slave_params)
         master[k + 1] = xm, ym, zm
         slave[k + 1] = xs, ys, zs
