@@ -8,7 +8,7 @@ aF(z_t - e3) terms of U meet those of eq. 4), so the error obeys e' = A e with
          [ 0,   1,    -d         ]]
 
 where p = k1^2 - b k1 + d k1 and q = d k1 - k1 + b k1^2 - k1^3 - 2 d k1^2 - d^2 k1
-are the w2 and e3 coefficients of the law (w2 = e2 + k1 e3, w3 = e1). Then
+are the w2 and e3 coefficients of the law (``control.law_coefficients``; w2 = e2 + k1 e3, w3 = e1). Then
 
     TSS(T) = integral_0^T |e(t)|^2 dt = e0^T (P - exp(A^T T) P exp(A T)) e0,
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
+from colpitts_core.control import law_coefficients
 from colpitts_core.gains import Gains
 from colpitts_core.model import ColpittsParams
 
@@ -29,8 +30,7 @@ from colpitts_core.model import ColpittsParams
 def error_dynamics_matrix(gains: Gains, params: ColpittsParams) -> np.ndarray:
     """The matrix A (3, 3) of the closed-loop error dynamics e' = A e."""
     k1, k3, b, d = gains.k1, gains.k3, params.b, params.d
-    p = k1 * k1 - b * k1 + d * k1
-    q = d * k1 - k1 + b * k1 * k1 - k1**3 - 2.0 * d * k1 * k1 - d * d * k1
+    p, q = law_coefficients(k1, b, d)
     return np.array([[-k3, 1.0 - p, -(p * k1 + q)], [-1.0, -b, -1.0], [0.0, 1.0, -d]])
 
 
