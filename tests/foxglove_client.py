@@ -14,7 +14,7 @@ from rclpy.serialization import deserialize_message
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
-from colpitts_recorder.recorder_node import message_class
+from colpitts_recorder.message_definitions import message_class
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01  # binary opcode: u8 opcode, u32 subscription id, u64 log time (ns), payload

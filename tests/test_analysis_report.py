@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -149,6 +151,14 @@ def test_installed_and_schema_decoders_agree(bag_dir):
     assert bag_module._installed_decoder(schema.name, "RIHS01_" + "0" * 64) is None  # another version: not used
     a, b = fast(raw.data), bag_module._schema_decoder(schema)(raw.data)
     assert (a.step, a.u, a.enabled, a.k3, a.header.frame_id) == (b.step, b.u, b.enabled, b.k3, b.header.frame_id)
+
+
+def test_reading_a_bag_does_not_import_the_recorder_node():
+    # A fresh interpreter: this one has imported everything. The bag reader needs message classes, not a node.
+    heavy = ("colpitts_recorder.recorder_node", "std_srvs", "rclpy.executors")
+    code = f"import sys, colpitts_analysis.bag; print([m for m in {heavy!r} if m in sys.modules])"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
 
 
 def test_gain_events_from_parameter_events(tmp_path):

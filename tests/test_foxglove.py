@@ -27,9 +27,8 @@ from colpitts_graph.node_support import set_stamp
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RECORDED_TOPICS, RING_QOS, VIEWED_TOPICS, absolute_name
 from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
-from colpitts_recorder.message_definitions import message_definition
+from colpitts_recorder.message_definitions import message_class, message_definition
 from colpitts_recorder.metadata import read_metadata
-from colpitts_recorder.recorder_node import message_class
 
 pytestmark = pytest.mark.ros
 

@@ -14,5 +14,5 @@ setup(
     zip_safe=True,
     description="Recorder node writing MCAP bags in the rosbag2 layout, and recovery of damaged bags.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["recorder = colpitts_recorder.recorder_node:main"]},
+    entry_points={"console_scripts": ["recorder = colpitts_recorder.cli:main"]},
 )

@@ -25,9 +25,8 @@ from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 
-from colpitts_recorder.message_definitions import DefinitionNotFoundError, type_hash
+from colpitts_recorder.message_definitions import DefinitionNotFoundError, message_class, type_hash
 from colpitts_recorder.metadata import METADATA_FILE, BagMetadata, MetadataError, read_metadata
-from colpitts_recorder.recorder_node import message_class
 from colpitts_recorder.recover import Salvage, salvage_records
 
 

@@ -28,8 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_graph.topics import PARAMETER_EVENTS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
-from colpitts_recorder.message_definitions import DefinitionNotFoundError
-from colpitts_recorder.recorder_node import message_class
+from colpitts_recorder.message_definitions import DefinitionNotFoundError, message_class
 
 PLAYER_NODE = "colpitts_player"
 LIVE_CHECK_S = 3.5  # discovery of another process's publishers took up to 3.1 s here (Fast DDS re-announces every 3 s)

@@ -24,8 +24,7 @@ from rclpy.node import Node
 
 from colpitts_graph.node_support import run
 from colpitts_graph.topics import FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
-from colpitts_recorder.message_definitions import message_definition
-from colpitts_recorder.recorder_node import leading_time_ns, message_class
+from colpitts_recorder.message_definitions import leading_time_ns, message_class, message_definition
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"

@@ -1,4 +1,4 @@
-"""Full message definitions and type hashes from the installed interface files, as rosbag2 finds them.
+"""Message types as installed: full definitions and type hashes (as rosbag2 finds them), Python classes, stamps.
 
 rosbag2's ``LocalMessageDefinitionSource`` (rosbag2_cpp, Jazzy) reads
 ``share/<pkg>/msg/<Type>.msg`` through the ament index, finds the field types
@@ -6,12 +6,16 @@ the text names, and appends each dependency once, depth first, in sorted
 order, after a delimiter line of 80 ``=`` and ``MSG: <pkg>/<Type>``. The MCAP
 schema of a topic holds that text with encoding ``ros2msg``. The RIHS01 type
 hash comes from the ``<Type>.json`` that rosidl generates beside the ``.msg``.
+
+Nothing here needs a node or an executor: reading a bag (colpitts_analysis) imports this, not the recorder node.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 import re
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -109,3 +113,26 @@ def type_hash(type_name: str) -> str:
 def message_definition(type_name: str) -> MessageDefinition:
     """Full text and hash of ``type_name``; ``DefinitionNotFoundError`` if it is not installed."""
     return MessageDefinition(type_name, SCHEMA_ENCODING, full_text(type_name), type_hash(type_name))
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of ``pkg/msg/Type``; ``DefinitionNotFoundError`` if it is not installed."""
+    package, _, name = type_name.rpartition("/")
+    try:
+        return getattr(importlib.import_module(package.replace("/", ".")), name)
+    except (ImportError, AttributeError, ValueError):
+        raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
+
+
+def is_stamped(message_type: type) -> bool:
+    """Whether messages of ``message_type`` begin with a ``std_msgs/Header`` (so ``leading_time_ns`` is its stamp)."""
+    fields = message_type.get_fields_and_field_types()
+    return next(iter(fields.values()), None) == "std_msgs/Header"
+
+
+def leading_time_ns(data: bytes) -> int:
+    """The builtin_interfaces/Time a serialized message begins with (rosgraph_msgs/msg/Clock's ``clock``, a
+    stamped message's ``header.stamp``): CDR encapsulation header, then int32 sec, uint32 nanosec."""
+    order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
+    sec, nanosec = struct.unpack_from(f"{order}iI", data, 4)
+    return sec * 1_000_000_000 + nanosec

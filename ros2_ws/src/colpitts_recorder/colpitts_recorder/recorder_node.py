@@ -1,7 +1,8 @@
 """The recorder node /colpitts_recorder: serialized messages of the run's topics into a rosbag2 MCAP bag.
 
 Subscriptions are ``raw=True`` (the CDR bytes as they arrived, never decoded
-and re-encoded), reliable with the graph's depth (colpitts_graph.topics).
+and re-encoded), with the reliability and durability of ``RECORDED_TOPICS``
+(colpitts_graph.topics) and keep-all history (``keep_all``).
 Log times are sim time (the graph runs on /clock), so that every topic of one
 step shares one log time and a player by log time (Foxglove, ``play``) shows
 master, slave and U of a step together: a stamped message (a ``std_msgs/Header``
@@ -18,9 +19,9 @@ created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
 
-Services (std_srvs/Trigger), for a launcher: ``~/ready`` is true once every
-subscription has a matched publisher; ``~/counts`` gives the messages written
-per topic as JSON, so the publishers can be kept alive until all arrived.
+Services (std_srvs/Trigger): ``~/ready`` is true once every subscription has
+a matched publisher; ``~/counts`` gives the messages written per topic as JSON,
+which the launcher polls to keep the publishers alive until all arrived.
 
 Stopping: SIGINT or SIGTERM does not shut the context down at once (rclpy's
 default handler would, and the messages still in flight would be lost);
@@ -30,10 +31,8 @@ the bag is finished (metadata.yaml + a complete .mcap) and the exit status is 0.
 
 from __future__ import annotations
 
-import importlib
 import json
 import signal
-import struct
 import threading
 import time
 from collections.abc import Sequence
@@ -51,34 +50,17 @@ from std_srvs.srv import Trigger
 from colpitts_graph.node_support import steady_timer
 from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
-from colpitts_recorder.message_definitions import DefinitionNotFoundError, MessageDefinition, message_definition
+from colpitts_recorder.message_definitions import (
+    MessageDefinition,
+    is_stamped,
+    leading_time_ns,
+    message_class,
+    message_definition,
+)
 from colpitts_recorder.metadata import qos_dict
 
 _SEQUENCE_UNSUPPORTED = 2**64 - 1
 _BURST = 256
-
-
-def message_class(type_name: str) -> type:
-    """The Python class of ``pkg/msg/Type``; ``DefinitionNotFoundError`` if it is not installed."""
-    package, _, name = type_name.rpartition("/")
-    try:
-        return getattr(importlib.import_module(package.replace("/", ".")), name)
-    except (ImportError, AttributeError, ValueError):
-        raise DefinitionNotFoundError(f"unknown message type {type_name!r}: no Python module for it") from None
-
-
-def leading_time_ns(data: bytes) -> int:
-    """The builtin_interfaces/Time a serialized message begins with (rosgraph_msgs/msg/Clock's ``clock``, a
-    stamped message's ``header.stamp``): CDR encapsulation header, then int32 sec, uint32 nanosec."""
-    order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
-    sec, nanosec = struct.unpack_from(f"{order}iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
-def is_stamped(message_type: type) -> bool:
-    """Whether messages of ``message_type`` begin with a ``std_msgs/Header`` (so ``leading_time_ns`` is its stamp)."""
-    fields = message_type.get_fields_and_field_types()
-    return next(iter(fields.values()), None) == "std_msgs/Header"
 
 
 def keep_all(qos: QoSProfile) -> QoSProfile:
@@ -259,10 +241,3 @@ def record(
     finally:
         rclpy.try_shutdown()
     return counts
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    """Entry point ``recorder`` (ros2 run style); the same as ``python -m colpitts_recorder``."""
-    from colpitts_recorder.cli import main as cli_main
-
-    return cli_main(args)
