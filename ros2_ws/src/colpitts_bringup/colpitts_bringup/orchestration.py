@@ -1,7 +1,8 @@
 """Running the graph once (``launch``): start its processes, supervise the run, stop them, summarise.
 
-Phases: start the processes; wait until the graph is connected (polling
-services and endpoints, no fixed sleeps); enable at once if --enable-at is 0;
+Phases: look for another graph (``PRE_SPAWN_LOOK_S``); start the processes;
+wait until the graph is connected (polling services and endpoints, no fixed
+sleeps) and the discovery window is over; enable at once if --enable-at is 0;
 start the slave (S_0) and the master; supervise from the nodes' heartbeats
 (enable ahead of --enable-at, which the controller applies exactly at that
 step; notice a dead process within 0.1 s, a frozen node within
