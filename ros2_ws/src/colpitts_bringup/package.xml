@@ -3,7 +3,7 @@
 <package format="3">
   <name>colpitts_bringup</name>
   <version>0.1.0</version>
-  <description>Launcher, supervisor, parameter command and recorder for the Colpitts synchronisation graph.</description>
+  <description>Launcher (layouts, supervisor, run logs, status line) and parameter command of the Colpitts synchronisation graph.</description>
   <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>colpitts_graph</name>
   <version>0.1.0</version>
-  <description>ROS-side shared pieces of the graph: names, QoS profiles, spin loop, node container, heartbeats, publish logs, parameter-service client API.</description>
+  <description>ROS-side shared pieces of the graph: names, QoS profiles, spin loop, node container, node support, heartbeats, publish logs, signals, parameter services and their client API.</description>
   <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
   <license>Apache-2.0</license>
 

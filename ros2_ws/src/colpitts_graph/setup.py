@@ -12,8 +12,8 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Shared ROS-side pieces of the graph: names, QoS, spin loop, node container, heartbeats, publish logs, "
-    "parameter-service client API.",
+    description="Shared ROS-side pieces of the graph: names, QoS, spin loop, node container, node support, heartbeats, "
+    "publish logs, signals, parameter services and their client API.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["container = colpitts_graph.container:main"]},
 )

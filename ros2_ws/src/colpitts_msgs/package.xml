@@ -3,7 +3,7 @@
 <package format="3">
   <name>colpitts_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the Colpitts master-slave synchronisation graph: oscillator state and control input.</description>
+  <description>Messages of the Colpitts master-slave synchronisation graph: oscillator state, control input, sync error.</description>
   <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -1,10 +1,11 @@
 """Write an offline run (``colpitts_core.simulate`` trajectory) as a bag with the graph's topics and types.
 
 The bag looks like a recording of the node graph for the same schedule:
-/clock, /master/state, /slave/state and /controller/u per step, log time =
-sim time t_k, and the nodes' parameters that state the loop's conditions on
-run_parameters. It lets the analysis verbs be used (and checked) on the
-offline simulator's output, and gives the benchmarks a realistic message mix.
+/clock, /master/state, /slave/state and /controller/u per step (no
+/sync_error), log time = sim time t_k, and the controller's and the slave's
+parameters that state the loop's conditions on run_parameters. It lets the
+analysis verbs be used on the offline simulator's output, and the tests check
+them on it.
 """
 
 from __future__ import annotations

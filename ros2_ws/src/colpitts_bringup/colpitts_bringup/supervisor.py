@@ -2,8 +2,9 @@
 
 It receives no message of the ring: it follows the nodes' heartbeats on
 /diagnostics (10 per second and node: liveness and progress), tells when the
-graph is connected, and holds the clients of the start, enable and recorder
-services. The run's figures come from the nodes' publish logs afterwards.
+graph is connected, holds the clients of the start and enable services and
+of the recorder's ~/counts, and counts the nodes in its namespace (another
+graph's). The run's figures come from the nodes' publish logs afterwards.
 """
 
 from __future__ import annotations

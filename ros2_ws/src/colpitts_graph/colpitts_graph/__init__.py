@@ -1,1 +1,2 @@
-"""ROS-side shared pieces of the graph: topic and service names, QoS profiles, parameter-service client API."""
+"""ROS-side shared pieces of the graph: names, QoS, spin loop, node container, node support, heartbeats, publish logs,
+signals, parameter services and their client API."""

@@ -1,7 +1,9 @@
-"""Pieces every node of the ring shares: parameter declarations, the connection check, the non-finite fault,
-state messages, and ``run``, the main of a node process or a node container.
+"""What the graph's node processes share: the common parameters (``rate_hz``, ``initial_state``,
+``min_subscribers``) and the check that every given one is declared, the connection check, the faults (a
+non-finite value, a foreign publisher), steady timers, stamped state messages, ``run_parameters``, and ``run``,
+the main of a node process or a node container (the ring's, the live view's).
 
-A node that would publish a non-finite value raises ``NonFiniteError`` from
+A node that would publish (or integrate) a non-finite value raises ``NonFiniteError`` from
 its callback instead, and one whose ring topic gets a second publisher raises
 ``ForeignPublisherError`` (``PublisherGuard``); ``run`` logs either under that
 node's name and returns exit status 1, so the launcher sees the process end
@@ -225,7 +227,7 @@ def publish_run_parameters(node: Node) -> None:
 
 
 def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
-    """The ``main`` of a ring node or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
+    """The ``main`` of a node process or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
     not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
