@@ -14,14 +14,14 @@ from node_processes import PRIVATE_DOMAIN
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.commands import report
 from colpitts_core.conditions import Conditions, with_mismatch
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
 pytestmark = pytest.mark.ros
 
-PAPER = Gains(k1=1.4077e-07, k3=2.4982)
+PAPER = PAPER_GAINS
 MISMATCH = (0.0, 0.01, 0.025, -0.02, 0.0)
 CONDITIONS = Conditions(delay_steps=2, slave_params=with_mismatch(PAPER_PARAMS, MISMATCH), noise_std=0.01, noise_seed=3)
 SCENARIO = ("--rate", "100", "--duration", "6", "--enable-at", "2", "--rtf", "0")

@@ -25,14 +25,14 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_srvs.srv import SetBool
 
 from colpitts_core.control import control_input
-from colpitts_core.gains import check_gains
+from colpitts_core.gains import PAPER_GAINS, check_gains
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, ENABLE_SERVICE, RING_QOS
 from colpitts_msgs.msg import ControlInput
 
 pytestmark = pytest.mark.ros
 
-PAPER_K = (1.4077e-07, 0.0, 2.4982)
+PAPER_K = (PAPER_GAINS.k1, PAPER_GAINS.k2, PAPER_GAINS.k3)
 NEW_K3 = 5.0
 INVALID = [
     ("k1", 0.8),  # k1 < b is strict: inside the advertised range, rejected by check_gains

@@ -23,13 +23,13 @@ from node_processes import PRIVATE_DOMAIN, alive, start_long_run
 
 from colpitts_bringup import launcher
 from colpitts_core import cli_support
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
 pytestmark = pytest.mark.ros
 
-PAPER = Gains(k1=1.4077e-07, k3=2.4982)
+PAPER = PAPER_GAINS
 NODES = ("colpitts_master", "colpitts_slave", "backstepping_controller")
 LAYOUTS = ("composed", "separate")
 CONDITIONS_IN_PARAMS = Path(__file__).with_name("delay_in_params.yaml")

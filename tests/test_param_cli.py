@@ -26,7 +26,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from backstepping_controller.controller_node import PAPER_GAINS
+from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.params import (
     ParameterRejectedError,
@@ -303,7 +303,7 @@ def test_bad_usage_is_one_line_and_exit_2(argv: list[str]) -> None:
 def test_controller_list_get_describe(controller: str) -> None:
     names = cli("list", controller, "--timeout", str(TIMEOUT_S)).stdout.splitlines()
     assert {"k1", "k2", "k3", "rate_hz"} <= set(names)
-    assert cli("get", f"/{controller}", "k3").stdout == f"Double value is: {PAPER_GAINS['k3']}\n"
+    assert cli("get", f"/{controller}", "k3").stdout == f"Double value is: {PAPER_GAINS.k3}\n"
     lines = cli("describe", controller, "k1").stdout.splitlines()
     assert lines[:2] == ["Parameter name: k1", "  Type: double"]
     assert lines[2].startswith("  Description: ")
@@ -319,7 +319,7 @@ def test_controller_live_gain_set_and_rejections(client: Node, controller: str) 
     result = cli("set", controller, "rate_hz", "500.0")
     assert result.returncode == 1
     assert result.stderr.startswith("Setting parameter failed: Trying to set a read-only parameter")
-    assert gains(client, controller) == {**PAPER_GAINS, "k3": 2.0}
+    assert gains(client, controller) == {"k1": PAPER_GAINS.k1, "k2": PAPER_GAINS.k2, "k3": 2.0}
 
 
 def test_controller_api_atomic_set(client: Node, controller: str) -> None:

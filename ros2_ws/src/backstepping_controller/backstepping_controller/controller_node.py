@@ -38,7 +38,7 @@ from std_srvs.srv import SetBool
 
 from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
-from colpitts_core.gains import InvalidGainsError, check_gains
+from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
@@ -66,8 +66,6 @@ from colpitts_graph.topics import (
 )
 from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
 
-# The paper's best SSO gains (Table 1).
-PAPER_GAINS = {"k1": 1.4077e-07, "k2": 0.0, "k3": 2.4982}
 # An upper end for k3's advertised range: FloatingPointRange needs one; the law itself only needs k3 >= 0.
 K3_MAX = 1e6
 CONNECT_POLL_S = 0.005
@@ -102,7 +100,8 @@ class ControllerNode(Node):
         super().__init__(CONTROLLER_NODE, start_parameter_services=False)
         self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
         self._dt = declare_step_size(self)
-        for name, default in PAPER_GAINS.items():
+        for name in ("k1", "k2", "k3"):
+            default = getattr(PAPER_GAINS, name)
             low, high = _RANGES[name]
             self.declare_parameter(
                 name,

@@ -60,3 +60,7 @@ class Gains:
         object.__setattr__(self, "k1", k1)
         object.__setattr__(self, "k2", k2)
         object.__setattr__(self, "k3", k3)
+
+
+PAPER_GAINS = Gains(k1=1.4077e-07, k3=2.4982)
+"""The paper's best SSO gains (Table 1, experiment 2): the controller's defaults and the studies' reference."""

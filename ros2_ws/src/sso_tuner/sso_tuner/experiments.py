@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from colpitts_core.batch import BatchEvaluator
+from colpitts_core.gains import PAPER_GAINS
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, progress_callback, result_record, tune
 
 COLUMNS = ("k1", "k3", "tss", "nfev", "wall_s")
@@ -25,7 +26,7 @@ STATISTICS = ("best", "worst", "mean", "std")
 PAPER_TABLES = {
     "sso": [
         (2.8642e-05, 2.4988, 42.3754),
-        (1.4077e-07, 2.4982, 42.3754),
+        (PAPER_GAINS.k1, PAPER_GAINS.k3, 42.3754),
         (1.0327e-06, 2.4981, 42.3754),
         (5.2964e-06, 2.4916, 42.3755),
         (4.8248e-06, 2.4978, 42.3754),

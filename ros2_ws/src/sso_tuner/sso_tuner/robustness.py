@@ -26,15 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from colpitts_core.batch import evaluate_conditions
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.margin import DEFAULT_THRESHOLD, delay_margin
 from colpitts_core.optimize.config import InvalidConfigError, check_int
 from colpitts_core.robust import ConditionSet, RobustObjective
 from colpitts_core.scenario import Scenario
 from sso_tuner.tuning import TuningSetup, progress_callback, result_record, tune
-
-PAPER_GAINS = (1.4077e-07, 2.4982)
-"""The paper's SSO gains (k1, k3), Table 1, run 2."""
 
 DEFAULT_ROBUST_SET = ConditionSet(delays=(0, 20), mismatch=0.05, samples=4, seed=1)
 """The robust objective's default set: delays 0 and 20 steps x 4 slaves with a..e within +-5 % (8 conditions)."""
@@ -109,7 +106,7 @@ def run_study(setup: StudySetup, *, on_iteration: Callable[[], object] | None = 
     """
     callback = progress_callback(on_iteration)
     records = {name: result_record(s, tune(s, callback=callback)) for name, s in setup.tunings.items()}
-    gains = {"paper": PAPER_GAINS, **{name: (r["k1"], r["k3"]) for name, r in records.items()}}
+    gains = {"paper": (PAPER_GAINS.k1, PAPER_GAINS.k3), **{name: (r["k1"], r["k3"]) for name, r in records.items()}}
     population = np.array([gains[name] for name in GAIN_SETS])
     base = setup.robust.scenario
     delay_tss = evaluate_conditions(population, ConditionSet(delays=DELAYS).scenarios(base))
