@@ -14,7 +14,7 @@ from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import NODE_PACKAGES, node_parameters, node_specs, write_parameter_files
 from colpitts_bringup.orchestration import graph_already_there
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
-from colpitts_bringup.summary import enable_step, summarize
+from colpitts_bringup.summary import summarize
 from colpitts_graph.container import ComponentError, load_node_class, main
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
 
@@ -104,7 +104,7 @@ def test_read_run_gives_the_published_arrays_and_the_timing(tmp_path):
 def test_a_delayed_run_switches_on_at_the_step_whose_states_gave_the_first_enabled_input(tmp_path):
     _logs(tmp_path, 6, delay=2)
     record, _ = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
-    assert record.delay_steps == 2 and enable_step(record) == 0
+    assert record.delay_steps == 2 and record.enable_step == 0
     assert summarize(record, stats={}, layout="composed", bag=None)["enable_step"] == 0
 
 

@@ -5,17 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from colpitts_bringup.summary import (
-    RunRecord,
-    changes,
-    enable_step,
-    enable_timeline,
-    format_text,
-    gains_timeline,
-    summarize,
-    timing_stats,
-)
+from colpitts_bringup.summary import format_text, summarize, timing_stats
 from colpitts_core.cost import tss
+from colpitts_core.run_record import RunRecord, changes, enable_timeline, gains_timeline
 
 
 def _record(n: int = 6) -> RunRecord:
@@ -42,7 +34,7 @@ def test_changes_lists_step_zero_and_every_switch():
 
 def test_timelines_and_enable_step():
     record = _record()
-    assert enable_step(record) == 2
+    assert record.enable_step == 2
     assert gains_timeline(record) == [
         {"step": 0, "t": 0.0, "k1": 0.1, "k2": 0.0, "k3": 2.0},
         {"step": 4, "t": 2.0, "k1": 0.1, "k2": 0.0, "k3": 3.0},

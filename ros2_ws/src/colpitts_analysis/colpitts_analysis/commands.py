@@ -18,12 +18,13 @@ import numpy as np
 from colpitts_analysis import metrics
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_analysis.figures import write_figures
-from colpitts_analysis.run import Run, extract_run, gain_events, graph_topic
+from colpitts_analysis.run import BagRun, extract_run, gain_events, graph_topic
 from colpitts_core.condition_options import conditions_record
+from colpitts_core.run_record import tss_after_enable
 from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
 
 
-def _run_facts(run: Run) -> dict[str, Any]:
+def _run_facts(run: BagRun) -> dict[str, Any]:
     k_on = run.enable_step
     return {
         "first_step": int(run.steps[0]),
@@ -71,7 +72,7 @@ def info(bag: Bag) -> dict[str, Any]:
 TWIN_TOLERANCE = 1e-9  # relative: a recorded run of the scheme equals its offline twin to the last bits
 
 
-def untrustworthy(run: Run, twin: dict[str, float] | None) -> list[str]:
+def untrustworthy(run: BagRun, twin: dict[str, float] | None) -> list[str]:
     """Why the recorded states cannot be the scheme's run: repeated steps, or states the offline twin does not
     reproduce (only checked where there is a twin: one set of gains while enabled)."""
     reasons = [f"{topic} has {count} repeated step(s)" for topic, count in sorted(run.duplicates.items())]
@@ -96,7 +97,7 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
         "bag": str(bag.path),
         "damaged": bag.damaged or None,
         **_run_facts(run),
-        "tss_after_enable": metrics.tss_after_enable(run),
+        "tss_after_enable": tss_after_enable(run),
         "conditions": conditions_record(run.conditions, dt=run.dt),
         "threshold": threshold,
         "settling_time_s": settle,

@@ -14,17 +14,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from colpitts_analysis.run import Run
+from colpitts_analysis.run import BagRun
 
 FIGURES = ("errors.png", "phase.png", "sync_x.png")
 
 
-def _mark_enable(ax: plt.Axes, run: Run) -> None:
+def _mark_enable(ax: plt.Axes, run: BagRun) -> None:
     if run.enable_step is not None:
         ax.axvline(run.enable_step * run.dt, color="0.5", linestyle="--", linewidth=0.8, label="controller on")
 
 
-def errors_figure(run: Run, path: Path) -> None:
+def errors_figure(run: BagRun, path: Path) -> None:
     """e1, e2, e3 = master - slave against t, one panel each."""
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6.5))
     for i, ax in enumerate(axes):
@@ -40,7 +40,7 @@ def errors_figure(run: Run, path: Path) -> None:
     plt.close(fig)
 
 
-def phase_figure(run: Run, path: Path) -> None:
+def phase_figure(run: BagRun, path: Path) -> None:
     """The master's attractor: (x, y, z) in 3-D and the x-z projection."""
     fig = plt.figure(figsize=(11, 5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
@@ -61,7 +61,7 @@ def phase_figure(run: Run, path: Path) -> None:
     plt.close(fig)
 
 
-def sync_figure(run: Run, path: Path) -> None:
+def sync_figure(run: BagRun, path: Path) -> None:
     """Master x and slave x against t."""
     fig, ax = plt.subplots(figsize=(8, 3.5))
     ax.plot(run.t, run.master[:, 0], linewidth=0.8, label="master x")
@@ -77,7 +77,7 @@ def sync_figure(run: Run, path: Path) -> None:
     plt.close(fig)
 
 
-def write_figures(run: Run, out_dir: Path) -> list[Path]:
+def write_figures(run: BagRun, out_dir: Path) -> list[Path]:
     """Write the three PNGs into ``out_dir`` (created); return their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / name for name in FIGURES]

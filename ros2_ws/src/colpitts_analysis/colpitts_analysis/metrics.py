@@ -1,46 +1,31 @@
-"""The figures of merit of a recorded run: TSS after enabling, settling time, peak error, offline twin.
+"""The figures of merit of a recorded run besides its TSS after enabling: settling time, peak error, offline twin.
 
-Pure functions of a ``Run``. The TSS is ``colpitts_core.cost.tss`` over the
-recorded states from the enable step, the very function the launcher's run
-summary uses, so both agree; the offline twin re-runs the sampled-data
-scheme with ``colpitts_core.simulate`` for the recorded schedule and gains.
+Pure functions of a ``BagRun``. The TSS after enabling is the run record's
+(``colpitts_core.run_record.tss_after_enable``), the very function the
+launcher's run summary uses, so both agree; the offline twin re-runs the
+sampled-data scheme with ``colpitts_core.simulate`` for the recorded schedule
+and gains.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from colpitts_analysis.run import Run
-from colpitts_core.cost import tss
+from colpitts_analysis.run import BagRun
 from colpitts_core.gains import Gains
+from colpitts_core.run_record import enable_index
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
 DEFAULT_THRESHOLD = 1e-3
 
 
-def error_norms(run: Run) -> np.ndarray:
+def error_norms(run: BagRun) -> np.ndarray:
     """|e_k| (Euclidean) per step, shape (N+1,)."""
     return np.linalg.norm(run.error, axis=1)
 
 
-def enable_index(run: Run) -> int | None:
-    """Index into ``run.steps`` of the enable step, or None (not enabled, or outside the recorded states)."""
-    k_on = run.enable_step
-    if k_on is None or not run.steps[0] <= k_on <= run.steps[-1]:
-        return None
-    return int(k_on - run.steps[0])
-
-
-def tss_after_enable(run: Run) -> float | None:
-    """TSS of eq. (14) from the enable step to the last recorded step."""
-    i = enable_index(run)
-    if i is None or i >= run.n_steps:
-        return None
-    return tss(run.master, run.slave, dt=run.dt, start_step=i)
-
-
-def settling_time(run: Run, threshold: float = DEFAULT_THRESHOLD) -> float | None:
+def settling_time(run: BagRun, threshold: float = DEFAULT_THRESHOLD) -> float | None:
     """First t after enabling from which |e| stays below ``threshold`` to the end; None if it never does."""
     i = enable_index(run)
     if i is None:
@@ -52,7 +37,7 @@ def settling_time(run: Run, threshold: float = DEFAULT_THRESHOLD) -> float | Non
     return float(run.t[first_below]) if first_below <= run.n_steps else None
 
 
-def peak_error(run: Run) -> dict[str, float] | None:
+def peak_error(run: BagRun) -> dict[str, float] | None:
     """Largest |e| and largest |e_1|, |e_2|, |e_3| from the enable step on, with the time of the |e| peak."""
     i = enable_index(run)
     if i is None:
@@ -69,7 +54,7 @@ def peak_error(run: Run) -> dict[str, float] | None:
     }
 
 
-def offline_twin(run: Run) -> dict[str, float] | None:
+def offline_twin(run: BagRun) -> dict[str, float] | None:
     """The offline simulator on the recorded schedule and conditions: its TSS and the largest state difference.
 
     The ideal scheme is a map of the (master, slave) state, so the simulation starts from the first recorded

@@ -1,4 +1,5 @@
-"""A recorded run as arrays: the states per step, the control inputs, the enable step, the gains timeline.
+"""A recorded run as arrays (a ``colpitts_core.run_record.RunRecord``, as the launcher's), from a bag: the states
+per step, the control inputs, the gains and the conditions the nodes ran under.
 
 The step index in the messages, not the log time, places every sample: log
 times follow /clock as the recorder saw it and may lag a state by a step.
@@ -14,6 +15,7 @@ import numpy as np
 from colpitts_analysis.bag import Bag, BagError
 from colpitts_core.conditions import IDEAL, Conditions, InvalidConditionsError
 from colpitts_core.model import PAPER_PARAMS, ColpittsParams
+from colpitts_core.run_record import RunRecord, gains_timeline
 from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
@@ -43,54 +45,28 @@ class GainEvent:
 
 
 @dataclass(frozen=True)
-class Run:
-    """The synchronisation run of a bag.
+class BagRun(RunRecord):
+    """The synchronisation run of a bag: its ``RunRecord`` and what else the bag says about it.
 
-    ``steps``, ``t`` have shape (N+1,); ``master``, ``slave`` (N+1, 3): the
-    contiguous steps both oscillators have from the first one. ``control_*``
-    have shape (M,), ``gains`` (M, 3): one row per /controller/u message.
-    ``conditions``: the loop's, from the nodes' parameters as the run started (``run_parameters``).
+    The record holds the contiguous steps both oscillators have from the first one (``first_step``, ``t`` as
+    recorded) and one input per /controller/u message (``control_steps``). ``conditions``: the loop's, from the
+    nodes' parameters as the run started (``run_parameters``); the record's delay is theirs.
     """
 
-    dt: float
-    steps: np.ndarray
-    t: np.ndarray
-    master: np.ndarray
-    slave: np.ndarray
-    control_steps: np.ndarray
-    u: np.ndarray
-    enabled: np.ndarray
-    gains: np.ndarray
-    gain_events: list[GainEvent]
+    delay_steps: int = field(init=False)  # conditions.delay_steps
+    gain_events: list[GainEvent] = field(default_factory=list)
     conditions: Conditions = IDEAL
     notes: list[str] = field(default_factory=list)
     duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
 
-    @property
-    def n_steps(self) -> int:
-        """Steps N covered by the states (their count minus one)."""
-        return len(self.steps) - 1
-
-    @property
-    def error(self) -> np.ndarray:
-        """e = master - slave, shape (N+1, 3)."""
-        return self.master - self.slave
-
-    @property
-    def enable_step(self) -> int | None:
-        """The step k_on whose states gave the first input computed with the controller enabled (applied d steps
-        later, d the transport delay), or None."""
-        on = np.flatnonzero(self.enabled)
-        return int(self.control_steps[on[0]]) - self.conditions.delay_steps if on.size else None
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "delay_steps", self.conditions.delay_steps)
+        super().__post_init__()
 
     def gain_changes(self) -> list[dict[str, float]]:
-        """Steps at which the (k1, k2, k3) used by the controller differ from the step before."""
-        changes = []
-        for i in range(len(self.gains)):
-            if i == 0 or not np.array_equal(self.gains[i], self.gains[i - 1]):
-                k1, k2, k3 = (float(v) for v in self.gains[i])
-                changes.append({"step": int(self.control_steps[i]), "k1": k1, "k2": k2, "k3": k3})
-        return changes
+        """Steps at which the (k1, k2, k3) used by the controller differ from the input before: [{step, k1, k2,
+        k3}, ...]."""
+        return [{key: change[key] for key in ("step", "k1", "k2", "k3")} for change in gains_timeline(self)]
 
 
 def _parameter_events(raw_log_time: int, event: Any, node: str) -> list[GainEvent]:
@@ -164,7 +140,7 @@ def _has_messages(bag: Bag, topic: str) -> bool:
     return topic in bag.topics and bag.topics[topic].count > 0
 
 
-def extract_run(bag: Bag) -> Run:
+def extract_run(bag: Bag) -> BagRun:
     """The run of ``bag`` (one pass over the file); ``BagError`` if it has no usable master and slave states."""
     master_topic, slave_topic, control_topic, controller = (
         graph_topic(bag, name) for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, CONTROLLER_NODE)
@@ -218,13 +194,12 @@ def extract_run(bag: Bag) -> Run:
         notes.append(f"steps missing after step {contiguous[-1]}: using steps {first}..{contiguous[-1]}")
     if first != 0:
         notes.append(f"the states start at step {first}, not 0")
-    steps = np.array(contiguous, dtype=np.int64)
     t = np.array([master[k][0] for k in contiguous])
     control.sort()
     columns = list(zip(*control, strict=True)) if control else [[]] * 6
-    return Run(
-        dt=float((t[-1] - t[0]) / (steps[-1] - steps[0])),
-        steps=steps,
+    return BagRun(
+        dt=float((t[-1] - t[0]) / (contiguous[-1] - first)),
+        first_step=first,
         t=t,
         master=np.array([master[k][1:] for k in contiguous]),
         slave=np.array([slave[k][1:] for k in contiguous]),

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from colpitts_bringup.summary import RunRecord, late_steps, timing_stats
+from colpitts_bringup.summary import late_steps, timing_stats
+from colpitts_core.run_record import RunRecord
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD, read_records
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
 

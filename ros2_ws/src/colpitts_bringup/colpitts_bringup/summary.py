@@ -1,74 +1,19 @@
-"""What a run produced, as the nodes published it (their publish logs), and its summary.
+"""The summary of a run as the nodes published it (a ``colpitts_core.run_record.RunRecord`` from their publish
+logs), with its timing figures.
 
-Everything here is pure: arrays in, plain values out. The TSS is the core's
-``colpitts_core.cost.tss`` over the published states, so it equals the offline
-simulator's for the same schedule when the run is the same scheme.
+Everything here is pure: arrays in, plain values out. The run's facts (enable
+step, timelines, the TSS after enabling, divergence) are the record's, as in
+the analysis of a bag; the TSS equals the offline simulator's for the same
+schedule when the run is the same scheme.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.cost import divergence_step, tss
-
-
-@dataclass(frozen=True)
-class RunRecord:
-    """States and inputs published during a run of ``n_steps`` steps of ``dt``.
-
-    master, slave : (N+1, 3) states at t_k = k dt; u : (N,); enabled : (N,) bool (U_k is the law's); gains :
-    (N, 3) (k1, k2, k3); delay_steps : the transport delay d (U_k was computed from the states of step k - d).
-    """
-
-    dt: float
-    delay_steps: int
-    master: np.ndarray
-    slave: np.ndarray
-    u: np.ndarray
-    enabled: np.ndarray
-    gains: np.ndarray
-
-    @property
-    def n_steps(self) -> int:
-        return len(self.u)
-
-    @property
-    def t(self) -> np.ndarray:
-        """(N+1,) the step times."""
-        return np.arange(self.n_steps + 1) * self.dt
-
-
-def changes(values: np.ndarray) -> np.ndarray:
-    """Indices k where ``values[k]`` differs from ``values[k-1]``, and 0; ``values`` of shape (N, ...)."""
-    if len(values) == 0:
-        return np.zeros(0, dtype=int)
-    flat = values.reshape(len(values), -1)
-    return np.concatenate(([0], 1 + np.flatnonzero(np.any(flat[1:] != flat[:-1], axis=1))))
-
-
-def enable_step(record: RunRecord) -> int | None:
-    """The step k_on whose states gave the first input computed with the controller enabled (that input is applied
-    d steps later), or None."""
-    on = np.flatnonzero(record.enabled)
-    return int(on[0]) - record.delay_steps if on.size else None
-
-
-def gains_timeline(record: RunRecord) -> list[dict]:
-    """The gains in force from each step where they changed: [{step, t, k1, k2, k3}, ...]."""
-    return [
-        {"step": int(k), "t": float(k * record.dt), **dict(zip(("k1", "k2", "k3"), map(float, record.gains[k])))}
-        for k in changes(record.gains)
-    ]
-
-
-def enable_timeline(record: RunRecord) -> list[dict]:
-    """The controller state from each step where it changed: [{step, t, enabled}, ...]."""
-    return [
-        {"step": int(k), "t": float(k * record.dt), "enabled": bool(record.enabled[k])} for k in changes(record.enabled)
-    ]
+from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
 
 
 def late_steps(*, finished: np.ndarray, deadline: np.ndarray) -> np.ndarray:
@@ -131,19 +76,15 @@ TIMING_KEYS = (
 
 def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -> dict:
     """The run summary: the scheme's figures from ``record``, the timing ones from ``timing_stats``."""
-    k_on = enable_step(record)
-    diverged = divergence_step(record.master, record.slave)
-    error = record.master[-1] - record.slave[-1]
+    diverged = record.diverged_at_step
     return {
         "layout": layout,
         "steps": record.n_steps,
         "dt": record.dt,
-        "enable_step": k_on,
+        "enable_step": record.enable_step,
         "diverged_at_step": diverged,  # then the figures of the error are null: JSON has no inf or NaN
-        "tss_after_enable": None
-        if k_on is None or diverged is not None
-        else tss(record.master, record.slave, dt=record.dt, start_step=k_on),
-        "final_error_norm": None if diverged is not None else float(np.linalg.norm(error)),
+        "tss_after_enable": None if diverged is not None else tss_after_enable(record),
+        "final_error_norm": None if diverged is not None else float(np.linalg.norm(record.error[-1])),
         **{key: stats.get(key) for key in TIMING_KEYS},
         "bag": bag,
         "gains": gains_timeline(record),
