@@ -155,10 +155,16 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
     log = tmp_path / "launcher.err"
     name = HOLDERS[layout][1]
     with _slave_signalled(log, layout, signal.SIGKILL) as (launcher, children, killed_at):
+        while "died: killed by SIGKILL" not in log.read_text():
+            assert launcher.poll() is None or "died: " in log.read_text(), log.read_text()[-2000:]
+            assert time.monotonic() - killed_at < 10, "a killed node was not noticed"
+            time.sleep(0.01)
+        said_after = time.monotonic() - killed_at
         launcher.wait(timeout=60)
-        assert time.monotonic() - killed_at < 30  # noticed within 0.1 s; the rest is the others' clean stop
     err = log.read_text()
     assert launcher.returncode == 1
+    # Noticed within 0.1 s (DEATH_POLL_S); the line comes after the others' clean stop (0.1-0.4 s here): 1 s on CI.
+    assert said_after < 1.0
     assert f"{name}" in err and "died: killed by SIGKILL" in err
     assert "Traceback" not in err
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
