@@ -23,11 +23,11 @@ The TSS (eq. 14) still counts from k_on and is computed on the true, noise-free 
 
 from __future__ import annotations
 
-import math
 from dataclasses import astuple, dataclass
 
 import numpy as np
 
+from colpitts_core.checks import finite_real
 from colpitts_core.model import ColpittsParams
 
 NOISE_BLOCK = 1024
@@ -52,8 +52,7 @@ def whole_number(name: str, value: object) -> int:
 
 def non_negative_number(name: str, value: object) -> float:
     """``value`` as a float if it is a finite real >= 0, else ``InvalidConditionsError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidConditionsError(f"{name} must be a finite number, got {value!r}")
+    finite_real(name, value, InvalidConditionsError)
     if value < 0.0:
         raise InvalidConditionsError(f"{name} must be >= 0, got {value!r}")
     return float(value)
@@ -162,6 +161,5 @@ def with_mismatch(params: ColpittsParams, relative: tuple[float, ...]) -> Colpit
     if len(relative) != 5:
         raise InvalidConditionsError(f"a mismatch needs 5 relative deviations (a, b, c, d, e), got {len(relative)}")
     for name, r in zip("abcde", relative):
-        if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r):
-            raise InvalidConditionsError(f"mismatch of {name} must be a finite number, got {r!r}")
+        finite_real(f"mismatch of {name}", r, InvalidConditionsError)
     return ColpittsParams(*((1.0 + r) * p for r, p in zip(relative, params.as_tuple())))

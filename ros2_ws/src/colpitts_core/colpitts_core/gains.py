@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from colpitts_core.checks import is_real
 from colpitts_core.model import PAPER_PARAMS
 
 
@@ -17,7 +18,7 @@ class InvalidGainsError(ValueError):
 
 
 def _real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not is_real(value):
         raise InvalidGainsError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
     value = float(value)
     if not math.isfinite(value):

@@ -17,12 +17,12 @@ All delays 0..max_delay_steps are evaluated in one call of the batch evaluator (
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from colpitts_core.batch import ConditionsEvaluator
+from colpitts_core.checks import finite_real
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
 
@@ -105,8 +105,7 @@ def delay_margin(
         raise ValueError(f"max_delay_steps must be an integer, got {max_delay_steps!r}")
     if not 0 <= max_delay_steps < scenario.n_steps:
         raise ValueError(f"max_delay_steps = {max_delay_steps} must lie in [0, n_steps = {scenario.n_steps})")
-    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not math.isfinite(threshold):
-        raise ValueError(f"threshold must be a finite number, got {threshold!r}")
+    finite_real("threshold", threshold)
     if not threshold > 0.0:
         raise ValueError(f"threshold must be > 0, got {threshold!r}")
     if window_steps is None:

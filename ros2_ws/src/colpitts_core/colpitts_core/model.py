@@ -10,11 +10,12 @@ Python float ``np.maximum`` alone made a node's RK4 step about 3x slower.
 
 from __future__ import annotations
 
-import math
 from dataclasses import astuple, dataclass
 
 import numpy as np
 from numba.extending import register_jitable
+
+from colpitts_core.checks import finite_real
 
 
 @dataclass(frozen=True)
@@ -29,8 +30,7 @@ class ColpittsParams:
 
     def __post_init__(self) -> None:
         for name, value in zip("abcde", astuple(self)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"Colpitts parameter {name} must be a finite number, got {value!r}")
+            finite_real(f"Colpitts parameter {name}", value)
         if self.b <= 0.0:
             raise ValueError(f"Colpitts parameter b must be > 0 (it bounds the gain k1), got {self.b!r}")
 

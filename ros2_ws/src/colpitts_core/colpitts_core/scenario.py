@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from colpitts_core.checks import finite_real
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS, SLAVE_X0, ColpittsParams
 
@@ -14,9 +14,7 @@ class InvalidScenarioError(ValueError):
 
 
 def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidScenarioError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
+    return finite_real(name, value, InvalidScenarioError)
 
 
 def whole_steps(name: str, duration: float, dt: float) -> int:

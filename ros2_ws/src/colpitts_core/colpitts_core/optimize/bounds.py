@@ -10,10 +10,11 @@ is reached exactly instead of being approached by reflections.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from colpitts_core.checks import is_finite_real
 
 # Default gain search box: k1 in [0, 0.79] (strictly below b = 0.8 of the paper, section 5), k3 in [0, 10].
 DEFAULT_K1_BOUNDS = (0.0, 0.79)
@@ -57,7 +58,7 @@ class Bounds:
             )
         for name, lo, hi in zip(names, lower, upper, strict=True):
             for value in (lo, hi):
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                if not is_finite_real(value):
                     raise InvalidBoundsError(f"bounds of {name} must be finite numbers, got [{lo!r}, {hi!r}]", name)
             if not lo < hi:
                 raise InvalidBoundsError(f"bounds of {name} must satisfy lower < upper, got [{lo!r}, {hi!r}]", name)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+from colpitts_core.checks import finite_real
 
 
 class InvalidConfigError(ValueError):
@@ -20,8 +20,7 @@ def check_int(name: str, value: object, *, minimum: int) -> int:
 
 def check_real(name: str, value: object, *, above: float | None = None, below: float | None = None) -> float:
     """``value`` as a float if finite and strictly inside (``above``, ``below``), else ``InvalidConfigError``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidConfigError(f"{name} must be a finite number, got {value!r}")
+    finite_real(name, value, InvalidConfigError)
     if above is not None and not value > above:
         raise InvalidConfigError(f"{name} must be > {above:g}, got {value!r}")
     if below is not None and not value < below:
