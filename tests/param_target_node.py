@@ -14,11 +14,11 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains
+from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
 
 INITIAL_GAINS = {"k1": PAPER_GAINS.k1, "k2": PAPER_GAINS.k2, "k3": PAPER_GAINS.k3}
-RANGES = {"k1": (0.0, PAPER_PARAMS.b), "k2": (0.0, 0.0), "k3": (0.0, 1.0e3)}
+RANGES = gain_ranges(b=PAPER_PARAMS.b, k3_max=1.0e3)
 DESCRIPTIONS = {
     "k1": f"first backstepping gain, 0 <= k1 < b = {PAPER_PARAMS.b}",
     "k2": "second backstepping gain, must be 0",

@@ -38,7 +38,7 @@ from std_srvs.srv import SetBool
 
 from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
-from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains
+from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
@@ -78,7 +78,7 @@ _DESCRIPTIONS = {
     "k2": "Backstepping gain k2; the law requires k2 = 0 (section 3, step 3).",
     "k3": "Backstepping gain k3 >= 0 on w3 = e1 (section 3); applied from the next step.",
 }
-_RANGES = {"k1": (0.0, PAPER_PARAMS.b), "k2": (0.0, 0.0), "k3": (0.0, K3_MAX)}
+_RANGES = gain_ranges(b=PAPER_PARAMS.b, k3_max=K3_MAX)
 
 
 def enable_response(*, enable: bool, enabled: bool, next_step: int, dt: float) -> tuple[bool, str]:

@@ -24,7 +24,7 @@ import numpy as np
 
 from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input
-from colpitts_core.gains import InvalidGainsError
+from colpitts_core.gains import InvalidGainsError, k1_admissible, k3_admissible
 from colpitts_core.scenario import InvalidScenarioError, Scenario
 from colpitts_core.stepper import rk4_step
 
@@ -137,11 +137,11 @@ def check_population(gains: np.ndarray, *, b: float) -> np.ndarray:
         if bad.any():
             i = int(np.argmax(bad))
             raise InvalidGainsError(f"{name} of candidate {i} must be finite, got {array[i, column]!r}")
-    bad = ~((array[:, 0] >= 0.0) & (array[:, 0] < b))
+    bad = ~k1_admissible(array[:, 0], b)
     if bad.any():
         i = int(np.argmax(bad))
         raise InvalidGainsError(f"k1 = {array[i, 0]!r} of candidate {i} is outside 0 <= k1 < b = {b!r}")
-    bad = array[:, 1] < 0.0
+    bad = ~k3_admissible(array[:, 1])
     if bad.any():
         i = int(np.argmax(bad))
         raise InvalidGainsError(f"k3 = {array[i, 1]!r} of candidate {i} is outside k3 >= 0")

@@ -17,6 +17,25 @@ class InvalidGainsError(ValueError):
     """Gains outside the admissible set; the message names the gain, its value and the bound."""
 
 
+def k1_admissible(k1, b):
+    """Whether 0 <= k1 < b; elementwise on arrays (the one statement of k1's bound, for a gain, a population, a box)."""
+    return (k1 >= 0.0) & (k1 < b)
+
+
+def k3_admissible(k3):
+    """Whether k3 >= 0; elementwise on arrays."""
+    return k3 >= 0.0
+
+
+def gain_ranges(*, b: float, k3_max: float) -> dict[str, tuple[float, float]]:
+    """Closed ranges [low, high] of k1, k2, k3 that enclose the admissible set, as a parameter range advertises it.
+
+    k1's range ends at b itself (a closed range cannot exclude it; ``check_gains`` rejects k1 = b); k2's is the
+    single value 0; k3's is cut at ``k3_max`` because a range needs an upper end.
+    """
+    return {"k1": (0.0, b), "k2": (0.0, 0.0), "k3": (0.0, k3_max)}
+
+
 def _real(name: str, value: object) -> float:
     if not is_real(value):
         raise InvalidGainsError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
@@ -35,11 +54,11 @@ def check_gains(k1: object, k2: object, k3: object, *, b: float) -> tuple[float,
         Naming the first offending gain, its value and the bound it violates.
     """
     k1, k2, k3 = _real("k1", k1), _real("k2", k2), _real("k3", k3)
-    if not 0.0 <= k1 < b:
+    if not k1_admissible(k1, b):
         raise InvalidGainsError(f"k1 = {k1!r} is outside the admissible range 0 <= k1 < b = {b!r}")
     if k2 != 0.0:
         raise InvalidGainsError(f"k2 = {k2!r} is not admissible: the backstepping law needs k2 = 0")
-    if k3 < 0.0:
+    if not k3_admissible(k3):
         raise InvalidGainsError(f"k3 = {k3!r} is outside the admissible range k3 >= 0")
     return k1, k2, k3
 

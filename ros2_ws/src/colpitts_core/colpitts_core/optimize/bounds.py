@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from colpitts_core.checks import is_finite_real
+from colpitts_core.gains import k1_admissible, k3_admissible
 
 # Default gain search box: k1 in [0, 0.79] (strictly below b = 0.8 of the paper, section 5), k3 in [0, 10].
 DEFAULT_K1_BOUNDS = (0.0, 0.79)
@@ -119,10 +120,10 @@ def gain_bounds(
     """
     bounds = Bounds.from_pairs([k1, k3], names=("k1", "k3"))
     (k1_lo, k3_lo), (k1_hi, k3_hi) = bounds.lower, bounds.upper
-    if not (k1_lo >= 0.0 and k1_hi < b):
+    if not (k1_admissible(k1_lo, b) and k1_admissible(k1_hi, b)):
         raise InvalidBoundsError(
             f"bounds of k1 [{k1_lo!r}, {k1_hi!r}] leave the admissible set 0 <= k1 < b = {b!r}", "k1"
         )
-    if k3_lo < 0.0:
+    if not k3_admissible(k3_lo):
         raise InvalidBoundsError(f"bounds of k3 [{k3_lo!r}, {k3_hi!r}] leave the admissible set k3 >= 0", "k3")
     return bounds
