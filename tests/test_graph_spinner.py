@@ -107,6 +107,84 @@ def test_a_node_is_woken_at_its_deadline_not_at_the_poll(context):
     assert alarm.woken is not None and due <= alarm.woken < due + 0.1
 
 
+def test_one_wake_up_takes_every_queued_message(context):
+    # One node: no sweep after the wake-up, so only taking every queued message of a ready subscription gets all.
+    node = Relay("spinner_single", "/spinner_test/single", "/spinner_test/unused", last=-1)
+    pub = node.create_publisher(Int64, "/spinner_test/single", RING_QOS)
+    spinner = Spinner([node])
+    try:
+        _wait_matched(spinner, pub)
+        for k in range(50):
+            pub.publish(Int64(data=k))
+        time.sleep(0.1)  # in the reader's queue on publish (intra-process); a margin all the same
+        spinner.spin_once(1.0)
+    finally:
+        spinner.close()
+        node.destroy_node()
+    assert node.heard == list(range(50))
+
+
+def test_a_timer_is_called_once_per_period_not_once_per_wake_up(context):
+    node = Node("spinner_timer")
+    calls = []
+    node.create_timer(0.05, lambda: calls.append(time.monotonic()))
+    spinner = Spinner([node])
+    try:
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            spinner.spin_once(0.0)  # thousands of wake-ups, ten periods
+    finally:
+        spinner.close()
+        node.destroy_node()
+    assert 7 <= len(calls) <= 11
+
+
+def test_a_service_alone_is_served(context):
+    server, caller = Node("spinner_server"), Node("spinner_caller")
+    server.create_service(Trigger, "~/ask", lambda req, res: setattr(res, "message", "answered") or res)
+    client = caller.create_client(Trigger, "/spinner_server/ask")
+    spinner = Spinner([server, caller])
+    try:
+        _spin_until(spinner, client.service_is_ready, timeout_s=5.0)
+        future = client.call_async(Trigger.Request())
+        _spin_until(spinner, future.done, timeout_s=5.0)
+    finally:
+        spinner.close()
+        server.destroy_node()
+        caller.destroy_node()
+    assert future.result().message == "answered"
+
+
+def test_spin_returns_at_the_poll_once_stop_is_true(context):
+    idle = Node("spinner_idle")  # nothing wakes the wait: stop() is seen at the poll
+    spinner = Spinner([idle])
+    stop_at = time.monotonic() + 0.2
+    try:
+        spinner.spin(stop=lambda: time.monotonic() >= stop_at, poll_s=0.05)
+        stopped_after = time.monotonic() - stop_at
+    finally:
+        spinner.close()
+        idle.destroy_node()
+    assert stopped_after < 0.1
+
+
+def test_spin_returns_once_the_context_is_shut_down():
+    rclpy.init()
+    try:
+        node = Node("spinner_shut_down")
+        node.create_timer(0.1, rclpy.shutdown)
+        spinner = Spinner([node])
+        started = time.monotonic()
+        try:
+            spinner.spin(stop=lambda: time.monotonic() - started > 5.0, poll_s=0.05)
+        finally:
+            spinner.close()
+            node.destroy_node()
+        assert time.monotonic() - started < 1.0
+    finally:
+        rclpy.try_shutdown()
+
+
 def test_heartbeat_names_the_node_and_reports_its_values(context):
     beating = Node("heartbeat_test_node")
     Heartbeat(beating, lambda: (DiagnosticStatus.WARN, "waiting", {"step": 7, "enabled": False}))
