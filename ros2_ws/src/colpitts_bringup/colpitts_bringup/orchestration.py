@@ -124,16 +124,20 @@ class RunDriver:
         self.late_steps, self.status_line = late_steps, status_line
         self.spinner = Spinner([node])
         self._enable_future = None
+        self._connected = False  # set once connection_gap() is None
         self.discovery_end = discovery_end
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
-        """Spin until ``condition()`` is truthy; RunError on a dead node or after ``timeout_s``."""
+        """Spin until ``condition()`` is truthy; RunError on a dead node, on a frozen one once the graph is
+        connected (a node frozen while a start call waits on it is named, not waited out), or after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         next_poll = 0.0
         while not (result := condition()):
             now = time.monotonic()
             if now >= next_poll:
                 self.check_alive()
+                if self._connected:
+                    self.check_heartbeats()
                 if now > deadline:
                     raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
                 next_poll = now + DEATH_POLL_S
@@ -206,6 +210,7 @@ class RunDriver:
             timeout_s=CONNECT_TIMEOUT_S,
             what=lambda: f"graph not connected: {node.connection_gap()}",
         )
+        self._connected = True  # every node's heartbeat has come: from now on a silent node is a frozen one
         # Until the discovery window is over, another graph may still show up; its services would answer this
         # run's calls and its nodes hear this run's messages.
         window = self.config.discovery_window_s
