@@ -16,7 +16,7 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
-from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_core.cli_support import ArgumentParser, positive_finite, run
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -62,19 +62,12 @@ _TYPE_NAMES = {
 }
 
 
-def _timeout(text: str) -> float:
-    value = finite_float(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
-
 def _parser() -> ArgumentParser:
     common = ArgumentParser(add_help=False)
     common.add_argument("node", metavar="NODE", help="node name, with or without the leading slash")
     common.add_argument(
         "--timeout",
-        type=_timeout,
+        type=positive_finite,
         default=DEFAULT_TIMEOUT_S,
         metavar="S",
         help="seconds to wait for the node's parameter services, and then for each answer (default %(default)g)",

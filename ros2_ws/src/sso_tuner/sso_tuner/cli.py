@@ -10,7 +10,6 @@ their delay margins, as a table, JSON and figures in a new directory.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -29,6 +28,7 @@ from colpitts_core.cli_support import (
     new_output_directory,
     output_directory,
     output_file,
+    positive_finite,
     positive_int,
     run,
 )
@@ -383,14 +383,6 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--out", type=new_output_directory, required=True, help="new or empty output directory")
     p.set_defaults(handler=robustness_command)
     return parser
-
-
-def positive_finite(text: str) -> float:
-    """argparse type: a finite float > 0."""
-    value = finite_float(text)
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
 
 
 def _main(argv: Sequence[str] | None) -> int:
