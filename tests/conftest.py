@@ -8,9 +8,21 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 # Domain IDs 1..100 are safe for Fast DDS port arithmetic; 0 and 42 are left to users.
 _domain = 1 + os.getpid() % 100
 if _domain == 42:
     _domain = 43
 os.environ["ROS_DOMAIN_ID"] = str(_domain)
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@pytest.fixture
+def context():
+    """rclpy initialised for the test, shut down after it (a module may define its own, e.g. with arguments)."""
+    import rclpy  # here, not at collection: most tests need no ROS
+
+    rclpy.init()
+    yield
+    rclpy.shutdown()

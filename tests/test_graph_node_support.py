@@ -10,7 +10,7 @@ import time
 import types
 
 import pytest
-import rclpy
+from in_process import spin_until
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -30,20 +30,6 @@ from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RING_QOS, RUN_PARAMETERS_QOS
 
 pytestmark = pytest.mark.ros
-
-
-@pytest.fixture
-def context():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
-def _spin_until(spinner: Spinner, condition, timeout_s: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "timed out"
-        spinner.spin_once(0.02)
 
 
 def test_a_non_finite_value_blames_the_node_or_the_source_it_came_from(context):
@@ -73,7 +59,7 @@ def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_
     spinner = Spinner([guarded])
     nodes = [guarded, own]
     try:
-        _spin_until(spinner, lambda: guarded.count_publishers(topic) == 1)
+        spin_until(spinner, lambda: guarded.count_publishers(topic) == 1, timeout_s=5.0)
         started = time.monotonic()
         while time.monotonic() - started < 0.3:  # three checks: the expected publisher is no intruder
             spinner.spin_once(0.05)
@@ -81,7 +67,7 @@ def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_
         nodes.append(intruder := Node("own_publisher", namespace="/elsewhere"))
         intruder.create_publisher(Int64, topic, RING_QOS)
         with pytest.raises(ForeignPublisherError) as raised:
-            _spin_until(spinner, lambda: False, timeout_s=2.0)  # the guard's steady timer raises out of the spin
+            spin_until(spinner, lambda: False, timeout_s=2.0)  # the guard's steady timer raises out of the spin
     finally:
         spinner.close()
         for node in nodes:
@@ -126,7 +112,7 @@ def test_run_parameters_are_latched_for_a_subscriber_that_comes_later(context):
     late.create_subscription(ParameterEvent, "/lab/run_parameters", got.append, RUN_PARAMETERS_QOS)
     spinner = Spinner([node, late])
     try:
-        _spin_until(spinner, lambda: got)
+        spin_until(spinner, lambda: got, timeout_s=5.0)
     finally:
         spinner.close()
         node.destroy_node()
@@ -145,7 +131,7 @@ def test_a_steady_timer_fires_while_sim_time_stands_still(context):
     steady_timer(node, 0.02, lambda: ticks.append(node.get_clock().now().nanoseconds))
     spinner = Spinner([node])
     try:
-        _spin_until(spinner, lambda: len(ticks) >= 3, timeout_s=2.0)
+        spin_until(spinner, lambda: len(ticks) >= 3, timeout_s=2.0)
     finally:
         spinner.close()
         node.destroy_node()

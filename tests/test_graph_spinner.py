@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from in_process import spin_until
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Int64
@@ -19,13 +20,6 @@ from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC, RING_QOS
 
 pytestmark = pytest.mark.ros
-
-
-@pytest.fixture
-def context():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 class Relay(Node):
@@ -43,15 +37,8 @@ class Relay(Node):
             self.pub.publish(Int64(data=msg.data + 1))
 
 
-def _spin_until(spinner: Spinner, condition, timeout_s: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "timed out"
-        spinner.spin_once(0.05)
-
-
 def _wait_matched(spinner: Spinner, *publishers) -> None:
-    _spin_until(spinner, lambda: all(p.get_subscription_count() >= 1 for p in publishers))
+    spin_until(spinner, lambda: all(p.get_subscription_count() >= 1 for p in publishers))
 
 
 def test_one_loop_spins_a_ring_of_nodes_and_still_serves_timers_and_services(context):
@@ -64,12 +51,12 @@ def test_one_loop_spins_a_ring_of_nodes_and_still_serves_timers_and_services(con
     spinner = Spinner([ping, pong])
     try:
         _wait_matched(spinner, ping.pub, pong.pub)
-        _spin_until(spinner, client.service_is_ready)
+        spin_until(spinner, client.service_is_ready)
         ping.pub.publish(Int64(data=0))  # the ring now feeds itself: every message answered at once
         future = client.call_async(Trigger.Request())
-        _spin_until(spinner, lambda: future.done() and len(ticks) >= 3)
+        spin_until(spinner, lambda: future.done() and len(ticks) >= 3)
         assert pong.heard[-1] < 20_000, "the ring finished before the timer and the service were served"
-        _spin_until(spinner, lambda: pong.heard[-1] == 20_000)
+        spin_until(spinner, lambda: pong.heard[-1] == 20_000)
     finally:
         spinner.close()
         ping.destroy_node()
@@ -145,9 +132,9 @@ def test_a_service_alone_is_served(context):
     client = caller.create_client(Trigger, "/spinner_server/ask")
     spinner = Spinner([server, caller])
     try:
-        _spin_until(spinner, client.service_is_ready, timeout_s=5.0)
+        spin_until(spinner, client.service_is_ready, timeout_s=5.0)
         future = client.call_async(Trigger.Request())
-        _spin_until(spinner, future.done, timeout_s=5.0)
+        spin_until(spinner, future.done, timeout_s=5.0)
     finally:
         spinner.close()
         server.destroy_node()
@@ -194,7 +181,7 @@ def test_heartbeat_names_the_node_and_reports_its_values(context):
     spinner = Spinner([beating, listener])
     try:
         started = time.monotonic()
-        _spin_until(spinner, lambda: len(got) >= 3)
+        spin_until(spinner, lambda: len(got) >= 3)
         elapsed = time.monotonic() - started
     finally:
         spinner.close()
