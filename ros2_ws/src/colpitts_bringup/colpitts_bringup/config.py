@@ -13,7 +13,7 @@ from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.scenario import Scenario
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_RATE_HZ
 from colpitts_graph.node_support import RATE_RANGE_HZ
-from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, RING_DEPTH
+from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, MAX_WINDOW, lead_window_admissible
 
 LAYOUTS = ("composed", "separate")
 # Another graph's nodes may take up to one participant re-announcement period of Fast DDS (3 s) to be
@@ -61,8 +61,8 @@ class RunConfig:
         low, high = RATE_RANGE_HZ
         if not low <= self.rate_hz <= high:
             raise ValueError(f"--rate must lie in [{low:.0f}, {high:.0f}] steps per second, got {self.rate_hz!r}")
-        if not 0 <= self.lead < self.window <= RING_DEPTH // 2:
-            raise ValueError(f"need 0 <= --lead < --window <= {RING_DEPTH // 2}, got {self.lead} and {self.window}")
+        if not lead_window_admissible(self.lead, self.window):
+            raise ValueError(f"need 0 <= --lead < --window <= {MAX_WINDOW}, got {self.lead} and {self.window}")
         if self.priority and not (self.rtf > 0 and 1 <= self.priority <= 99):
             raise ValueError(
                 "--priority needs 1..99 and --rtf > 0 (as fast as possible at real-time priority "

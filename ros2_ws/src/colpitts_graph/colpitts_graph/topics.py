@@ -82,6 +82,17 @@ DEFAULT_WINDOW = 32
 # lead 5 2-18, lead 10 1-2. Sim time (/clock) therefore leads the wall clock by up to lead * h: 10 ms at 1 kHz.
 DEFAULT_LEAD = 10
 RING_DEPTH = 10_000
+# The admissible window and lead, 0 <= lead < window <= MAX_WINDOW: the master declares the two ranges and checks
+# lead < window, the launcher checks all three (lead_window_admissible) before any process starts.
+MAX_WINDOW = RING_DEPTH // 2
+WINDOW_RANGE = (1, MAX_WINDOW)
+LEAD_RANGE = (0, MAX_WINDOW - 1)
+
+
+def lead_window_admissible(lead: int, window: int) -> bool:
+    """Whether 0 <= lead < window <= MAX_WINDOW (so window is in WINDOW_RANGE and lead in LEAD_RANGE)."""
+    return LEAD_RANGE[0] <= lead < window <= WINDOW_RANGE[1]
+
 
 RING_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

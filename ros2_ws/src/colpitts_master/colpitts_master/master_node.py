@@ -42,12 +42,14 @@ from colpitts_graph.topics import (
     CLOCK_TOPIC,
     DEFAULT_LEAD,
     DEFAULT_WINDOW,
+    LEAD_RANGE,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
-    RING_DEPTH,
     RING_QOS,
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
+    WINDOW_RANGE,
+    lead_window_admissible,
 )
 from colpitts_msgs.msg import OscillatorState
 
@@ -84,7 +86,7 @@ class MasterNode(Node):
             DEFAULT_WINDOW,
             ParameterDescriptor(
                 description="How many steps the master may run ahead of the slave (pipelining).",
-                integer_range=[IntegerRange(from_value=1, to_value=RING_DEPTH // 2)],
+                integer_range=[IntegerRange(from_value=WINDOW_RANGE[0], to_value=WINDOW_RANGE[1])],
                 read_only=True,
             ),
         )
@@ -94,7 +96,7 @@ class MasterNode(Node):
             ParameterDescriptor(
                 description="With rtf > 0: how many steps ahead of real time M_k (and /clock) are published, "
                 "< window; the pipelining slack of the real-time deadline.",
-                integer_range=[IntegerRange(from_value=0, to_value=RING_DEPTH // 2 - 1)],
+                integer_range=[IntegerRange(from_value=LEAD_RANGE[0], to_value=LEAD_RANGE[1])],
                 read_only=True,
             ),
         )
@@ -104,7 +106,7 @@ class MasterNode(Node):
         self._last = self.get_parameter("steps").value or _MAX_STEPS
         self._window = self.get_parameter("window").value
         self._lead = self.get_parameter("lead").value
-        if self._lead >= self._window:
+        if not lead_window_admissible(self._lead, self._window):  # the ranges hold, so: lead >= window
             raise ValueError(f"lead = {self._lead} must be < window = {self._window}")
         self._params = PAPER_PARAMS.as_tuple()
 
