@@ -7,7 +7,7 @@ import json
 import socket
 import struct
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 from rclpy.serialization import deserialize_message
@@ -28,9 +28,12 @@ class Received:
 
 
 @contextlib.contextmanager
-def foxglove_client(port: int, *, timeout_s: float) -> Iterator[tuple[ClientConnection, dict[int, dict]]]:
+def foxglove_client(
+    port: int, *, topics: Iterable[str], timeout_s: float
+) -> Iterator[tuple[ClientConnection, dict[int, dict]]]:
     """A client of ``ws://127.0.0.1:port`` (waiting until the server is up) and the channels it advertised
-    (id -> channel as the server describes it)."""
+    (id -> channel as the server describes it), once ``topics`` are all among them: a server may advertise its
+    channels over several messages."""
     deadline = time.monotonic() + timeout_s
     while True:
         try:
@@ -41,10 +44,10 @@ def foxglove_client(port: int, *, timeout_s: float) -> Iterator[tuple[ClientConn
             time.sleep(0.1)
     with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=timeout_s) as client:
         channels: dict[int, dict] = {}
-        while not channels:
+        while not set(topics) <= {channel["topic"] for channel in channels.values()}:
             message = json.loads(client.recv(timeout=timeout_s))
             if message["op"] == "advertise":
-                channels = {channel["id"]: channel for channel in message["channels"]}
+                channels |= {channel["id"]: channel for channel in message["channels"]}
         yield client, channels
 
 

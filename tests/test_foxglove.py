@@ -67,7 +67,7 @@ def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | S
 
 def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_messages(bridge):
     node, feeder = bridge
-    with foxglove_client(node.port, timeout_s=TIMEOUT_S) as (client, channels):
+    with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
         assert {c["topic"]: c["schemaName"] for c in channels.values()} == VIEWED
         for channel in channels.values():
             assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg")
@@ -140,7 +140,7 @@ def test_a_run_with_foxglove_streams_every_topic_and_records_log_time_equal_stam
     command += ["--foxglove", str(port), "--foxglove-rate", "50", "--record", str(bag), "--json", *PRIVATE_DOMAIN]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        with foxglove_client(port, timeout_s=60) as (client, channels):
+        with foxglove_client(port, topics=VIEWED, timeout_s=60) as (client, channels):
             subscribe(client, channels)
             received = receive(client, channels, quiet_s=10)
         out, err = process.communicate(timeout=60)

@@ -96,6 +96,15 @@ class FoxgloveBridge(Node):
         rate_hz = self.get_parameter("forward_rate_hz").value
         # The node's own context (not "_context": rclpy's), so that several bridges can live in one process.
         self._foxglove = foxglove.Context()
+        period_ns = max(1, round(1e9 / rate_hz))
+        self.forwarders: dict[str, Forwarder] = {}
+        types = {self.resolve_topic_name(name): type_name for name, type_name in VIEWED_TOPICS.items()}
+        # Every channel before the server: a client that connects at once is advertised all of them in one go.
+        for topic, type_name in types.items():
+            definition = message_definition(type_name)
+            schema = foxglove.Schema(name=type_name, encoding=definition.encoding, data=definition.text.encode())
+            channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._foxglove)
+            self.forwarders[topic] = Forwarder(channel, period_ns)
         try:
             self._server = foxglove.start_server(
                 name=self.get_fully_qualified_name(), host=host, port=port, context=self._foxglove
@@ -103,14 +112,7 @@ class FoxgloveBridge(Node):
         except RuntimeError as error:  # foxglove's FoxgloveError: the port is in use, the host is not this machine's
             raise ValueError(f"cannot serve Foxglove on {host}:{port}: {error}") from None
         self.port = self._server.port
-        period_ns = max(1, round(1e9 / rate_hz))
-        self.forwarders: dict[str, Forwarder] = {}
-        for name, type_name in VIEWED_TOPICS.items():
-            topic = self.resolve_topic_name(name)
-            definition = message_definition(type_name)
-            schema = foxglove.Schema(name=type_name, encoding=definition.encoding, data=definition.text.encode())
-            channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._foxglove)
-            self.forwarders[topic] = Forwarder(channel, period_ns)
+        for topic, type_name in types.items():
             self.create_subscription(
                 message_class(type_name), topic, self.forwarders[topic].forward, VIEWER_QOS, raw=True
             )
