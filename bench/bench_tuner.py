@@ -3,7 +3,7 @@ with SSO's evaluation budget on the same objective, and the batch path against t
 
 The protocol: population 50, 30 iterations, h = 1 ms, t_f = 70 s, controller on from t = 0, seed 0. The
 reference minimum is a tightly converged bounded Brent search over k3 on the wall k1 = 0 (where the minimum is,
-tests/test_optimize_accuracy.py). Target: one full SSO run in at most 10 s on the 2-core machine.
+tests/test_core_optimize_accuracy.py). Target: one full SSO run in at most 10 s on the 2-core machine.
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def alive(pid: int) -> bool:
 
 
 # Each test session has its own ROS_DOMAIN_ID (conftest.py): no other graph can be on it, so a launcher need not look
-# for one for the default 3.5 s; the tests of that look (test_graph_integrity.py) run with the default.
+# for one for the default 3.5 s; the tests of that look (test_bringup_integrity.py) run with the default.
 PRIVATE_DOMAIN = ("--discovery-window", "0.5")
 
 
