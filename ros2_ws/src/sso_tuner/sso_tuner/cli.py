@@ -123,6 +123,20 @@ def setup_from(args, *, algorithm: str, scenario: Scenario | None = None, robust
         raise UsageError(f"--robust-delays: {error}") from None
 
 
+def gains_and_scenario(gains: Gains, scenario: Scenario) -> dict:
+    """The gains and the scenario a figure was computed for, as the JSON records of ``evaluate`` and ``margin``
+    state them."""
+    return {
+        "k1": gains.k1,
+        "k2": gains.k2,
+        "k3": gains.k3,
+        "dt": scenario.dt,
+        "t_final": scenario.t_final,
+        "enable_at": scenario.enable_at,
+        "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
+    }
+
+
 def evaluate(args) -> int:
     scenario = with_conditions(scenario_from(args), args)
     gains = Gains(k1=args.k1, k3=args.k3, b=scenario.params.b)
@@ -135,13 +149,7 @@ def evaluate(args) -> int:
     result = {
         "tss": value if diverged is None else None,
         "diverged_at_step": diverged,
-        "k1": gains.k1,
-        "k2": gains.k2,
-        "k3": gains.k3,
-        "dt": scenario.dt,
-        "t_final": scenario.t_final,
-        "enable_at": scenario.enable_at,
-        "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
+        **gains_and_scenario(gains, scenario),
     }
     if scenario.enable_step == 0 and scenario.conditions.is_ideal:
         # Controlled from t = 0 in the ideal loop: the error starts at the initial-condition difference and is linear.
@@ -179,13 +187,7 @@ def margin_command(args) -> int:
         "max_delay_steps": margin.max_delay_steps,
         "threshold": margin.threshold,
         "final_rms_without_delay": float(margin.final_rms[0]) if math.isfinite(margin.final_rms[0]) else None,
-        "k1": gains.k1,
-        "k2": gains.k2,
-        "k3": gains.k3,
-        "dt": scenario.dt,
-        "t_final": scenario.t_final,
-        "enable_at": scenario.enable_at,
-        "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
+        **gains_and_scenario(gains, scenario),
     }
     if args.json:
         print(json.dumps(result, allow_nan=False))
