@@ -295,7 +295,7 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
 )
 def test_bad_command_line_is_one_line_and_exit_2(args, message, capsys):
     # In this process: the launcher checks every option before it starts anything (the case below runs it whole).
-    assert cli_support.run(launcher.main, args, prog=launcher.PROG) == 2
+    assert cli_support.run_main(launcher.main, args, prog=launcher.PROG) == 2
     err = capsys.readouterr().err
     assert message in err
     assert len(err.strip().splitlines()) == 1 and err.startswith("colpitts_bringup: error:")

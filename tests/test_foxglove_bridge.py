@@ -21,7 +21,7 @@ from node_processes import PRIVATE_DOMAIN
 from rclpy.node import Node
 
 from colpitts_bringup import launcher
-from colpitts_core.cli_support import run as cli_run
+from colpitts_core.cli_support import run_main
 from colpitts_foxglove.bridge_node import FoxgloveBridge
 from colpitts_graph.node_support import set_stamp
 from colpitts_graph.spinner import Spinner
@@ -111,14 +111,14 @@ def taken_port() -> Iterator[int]:
 
 def test_a_port_in_use_is_one_line_and_exit_2_before_anything_starts(taken_port, capsys, monkeypatch):
     monkeypatch.setattr(launcher, "launch", lambda *a, **k: pytest.fail("the run started"))
-    status = cli_run(launcher.main, ["--foxglove", str(taken_port)], prog=launcher.PROG)
+    status = run_main(launcher.main, ["--foxglove", str(taken_port)], prog=launcher.PROG)
     err = capsys.readouterr().err
     assert status == 2
     assert err == (
         f"colpitts_bringup: error: --foxglove: port {taken_port} on 127.0.0.1 is in use (another run's live view?); "
         "choose another port: --foxglove PORT\n"
     )
-    status = cli_run(launcher.main, ["--foxglove-rate", "10"], prog=launcher.PROG)
+    status = run_main(launcher.main, ["--foxglove-rate", "10"], prog=launcher.PROG)
     assert status == 2 and capsys.readouterr().err.count("\n") == 1
     rclpy.init(args=["--ros-args", "-p", f"port:={taken_port}"])
     try:

@@ -47,8 +47,8 @@ from colpitts_graph.node_support import (
     connection_gap,
     declare_min_subscribers,
     declare_step_size,
-    run,
     set_stamp,
+    spin_nodes,
     steady_timer,
 )
 from colpitts_graph.parameter_service import RingParameterService
@@ -345,7 +345,7 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run([ControllerNode], args)
+    return spin_nodes([ControllerNode], args)
 
 
 if __name__ == "__main__":

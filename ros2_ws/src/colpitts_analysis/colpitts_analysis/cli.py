@@ -17,7 +17,7 @@ from colpitts_analysis.bag import BagError, open_bag
 from colpitts_analysis.commands import export, info, report
 from colpitts_analysis.metrics import DEFAULT_THRESHOLD
 from colpitts_analysis.text import format_export, format_info, format_play, format_recover, format_report
-from colpitts_core.cli_support import ArgumentParser, finite_float, run
+from colpitts_core.cli_support import ArgumentParser, finite_float, run_main
 from colpitts_recorder.bag_writer import BagWriterError
 from colpitts_recorder.metadata import MetadataError
 from colpitts_recorder.recover import RecoverError, recover
@@ -110,6 +110,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             return UNTRUSTWORTHY_EXIT_STATUS
         return 0
 
-    return run(
+    return run_main(
         _main, argv, prog=PROG, expected=(BagError, MetadataError, RecoverError, BagWriterError, ValueError, OSError)
     )

@@ -33,4 +33,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry_point() -> int:
-    return cli_support.run(main, None, prog=PROG)
+    return cli_support.run_main(main, None, prog=PROG)

@@ -16,7 +16,7 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
-from colpitts_core.cli_support import ArgumentParser, positive_finite, run
+from colpitts_core.cli_support import ArgumentParser, positive_finite, run_main
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -209,7 +209,7 @@ _VERBS = {"list": _list, "get": _get, "set": _set, "describe": _describe, "dump"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one verb; return the exit status. Bad usage raises (``run`` turns it into one line and status 2)."""
+    """Run one verb; return the exit status. Bad usage raises (``run_main`` turns it into one line and status 2)."""
     args = _parser().parse_args(argv)
     target = absolute_node_name(args.node)
     # Parse values before touching ROS, so that bad input fails fast with status 2.
@@ -226,4 +226,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run(main, None, prog=PROG))
+    sys.exit(run_main(main, None, prog=PROG))

@@ -2,7 +2,7 @@
 
 Bad input gets one line on stderr and exit status 2, never a usage dump or a
 traceback: ``ArgumentParser`` is argparse's with that error behaviour, and
-``run`` turns the project's validation errors into the same kind of line.
+``run_main`` turns the project's validation errors into the same kind of line.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def new_output_directory(text: str) -> Path:
     return path
 
 
-def run(
+def run_main(
     main: Callable[[Sequence[str] | None], int],
     argv: Sequence[str] | None,
     *,

@@ -22,7 +22,7 @@ import foxglove
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-from colpitts_graph.node_support import run
+from colpitts_graph.node_support import spin_nodes
 from colpitts_graph.topics import FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
 from colpitts_recorder.message_definitions import leading_time_ns, message_class, message_definition
 
@@ -128,7 +128,7 @@ class FoxgloveBridge(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run([FoxgloveBridge], args, batch_s=BATCH_S)
+    return spin_nodes([FoxgloveBridge], args, batch_s=BATCH_S)
 
 
 if __name__ == "__main__":

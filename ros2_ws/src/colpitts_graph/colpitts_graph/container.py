@@ -7,7 +7,7 @@ parameters, services and topics), and all of them are spun by one loop
 messages over the same DDS topics as separate processes would, delivered
 intra-process by the middleware, and do not know that they share a process.
 ``--ros-args`` apply to every node, so per-node parameters go in a
-``--params-file`` keyed by node name. The exit status is ``run``'s: 0, 1 after
+``--params-file`` keyed by node name. The exit status is ``spin_nodes``'s: 0, 1 after
 a fault, 2 for a bad parameter or a class that cannot be loaded.
 """
 
@@ -19,12 +19,12 @@ import sys
 from colpitts_graph.interrupt import exit_on_interrupt
 
 if __name__ == "__main__":
-    exit_on_interrupt("colpitts_graph.container")  # until run() handles signals: no import traceback
+    exit_on_interrupt("colpitts_graph.container")  # until spin_nodes() handles signals: no import traceback
 
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, run
+from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, spin_nodes
 
 PROG = "colpitts_graph.container"
 
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     except ComponentError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return BAD_PARAMETER_EXIT_STATUS
-    return run(node_classes, argv)
+    return spin_nodes(node_classes, argv)
 
 
 if __name__ == "__main__":

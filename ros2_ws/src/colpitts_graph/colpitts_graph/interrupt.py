@@ -43,6 +43,6 @@ def exit_on_interrupt(prog: str) -> None:
 
 def raise_on_interrupt() -> None:
     """From here on Python's defaults: SIGINT raises KeyboardInterrupt, SIGTERM terminates (for a program whose
-    ``cli_support.run`` turns KeyboardInterrupt into one line itself)."""
+    ``cli_support.run_main`` turns KeyboardInterrupt into one line itself)."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

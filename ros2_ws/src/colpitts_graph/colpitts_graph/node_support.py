@@ -1,11 +1,11 @@
 """What the graph's node processes share: the common parameters (``rate_hz``, ``initial_state``,
 ``min_subscribers``) and the check that every given one is declared, the connection check, the faults (a
-non-finite value, a foreign publisher), steady timers, stamped state messages, ``run_parameters``, and ``run``,
+non-finite value, a foreign publisher), steady timers, stamped state messages, ``run_parameters``, and ``spin_nodes``,
 the main of a node process or a node container (the ring's, the live view's).
 
 A node that would publish (or integrate) a non-finite value raises ``NonFiniteError`` from
 its callback instead, and one whose ring topic gets a second publisher raises
-``ForeignPublisherError`` (``PublisherGuard``); ``run`` logs either under that
+``ForeignPublisherError`` (``PublisherGuard``); ``spin_nodes`` logs either under that
 node's name and returns exit status 1, so the launcher sees the process end
 and ends the run with a non-zero exit.
 """
@@ -68,7 +68,7 @@ def declare_initial_state(node: Node, default: tuple[float, float, float], *, wh
 
 
 class RingFaultError(RuntimeError):
-    """The run cannot go on correctly (``run`` logs it under ``node_name`` and exits 1); the message says why."""
+    """The run cannot go on correctly (``spin_nodes`` logs it under ``node_name`` and exits 1); the message says why."""
 
     def __init__(self, node_name: str, message: str) -> None:
         super().__init__(message)
@@ -226,7 +226,7 @@ def publish_run_parameters(node: Node) -> None:
     publisher.publish(event)
 
 
-def run(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
+def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
     """The ``main`` of a node process or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do

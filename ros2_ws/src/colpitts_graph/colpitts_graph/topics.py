@@ -39,7 +39,8 @@ SYNC_ERROR_TOPIC = "sync_error"  # e = master - slave of every step, published b
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
-RUN_PARAMETERS_TOPIC = "run_parameters"  # each node's parameters as it started (node_support.run: ring, live view)
+# Each node's parameters as it started (published by node_support.spin_nodes: the ring's nodes, the live view).
+RUN_PARAMETERS_TOPIC = "run_parameters"
 
 # Services (relative, like the topics).
 ENABLE_SERVICE = f"{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool

@@ -32,7 +32,7 @@ from colpitts_graph.node_support import (
     declare_initial_state,
     declare_min_subscribers,
     declare_step_size,
-    run,
+    spin_nodes,
     state_message,
 )
 from colpitts_graph.parameter_service import RingParameterService
@@ -198,7 +198,7 @@ class MasterNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run([MasterNode], args)
+    return spin_nodes([MasterNode], args)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from rclpy.utilities import remove_ros_args
 
-from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run
+from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run_main
 from colpitts_recorder.bag_writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagWriterError, WriterOptions
 from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import record
@@ -76,4 +76,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 0
 
-    return run(_main, argv, prog=PROG, expected=(ValueError, BagWriterError, DefinitionNotFoundError, OSError))
+    return run_main(_main, argv, prog=PROG, expected=(ValueError, BagWriterError, DefinitionNotFoundError, OSError))

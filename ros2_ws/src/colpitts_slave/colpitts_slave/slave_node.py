@@ -31,7 +31,7 @@ from colpitts_graph.node_support import (
     declare_initial_state,
     declare_min_subscribers,
     declare_step_size,
-    run,
+    spin_nodes,
     state_message,
 )
 from colpitts_graph.parameter_service import RingParameterService
@@ -128,7 +128,7 @@ class SlaveNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run([SlaveNode], args)
+    return spin_nodes([SlaveNode], args)
 
 
 if __name__ == "__main__":

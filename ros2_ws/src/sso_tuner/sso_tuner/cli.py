@@ -30,7 +30,7 @@ from colpitts_core.cli_support import (
     output_file,
     positive_finite,
     positive_int,
-    run,
+    run_main,
 )
 from colpitts_core.closed_form import tss_closed_form
 from colpitts_core.condition_options import (
@@ -393,4 +393,4 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run(_main, argv, prog=PROG)
+    return run_main(_main, argv, prog=PROG)
