@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 
 from colpitts_analysis.bag import Bag, BagError
-from colpitts_core.conditions import IDEAL, Conditions, InvalidConditionsError
-from colpitts_core.model import PAPER_PARAMS, ColpittsParams
+from colpitts_core.conditions import IDEAL, Conditions
+from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.run_record import RunRecord, gains_timeline
+from colpitts_graph.condition_parameters import conditions_from_parameters
 from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
@@ -125,14 +126,8 @@ def run_conditions(parameters: dict[str, dict[str, Any]], namespace: str) -> Con
     controller = parameters.get(absolute_name(CONTROLLER_NODE, namespace), {})
     slave = parameters.get(absolute_name(SLAVE_NODE, namespace), {})
     try:
-        slave_params = ColpittsParams(*(slave.get(name, p) for name, p in zip("abcde", PAPER_PARAMS.as_tuple())))
-        return Conditions(
-            delay_steps=controller.get("delay_steps", 0),
-            slave_params=None if slave_params == PAPER_PARAMS else slave_params,
-            noise_std=controller.get("noise_std", 0.0),
-            noise_seed=controller.get("noise_seed", 0),
-        )
-    except (InvalidConditionsError, ValueError) as error:
+        return conditions_from_parameters(controller, slave, nominal=PAPER_PARAMS)
+    except ValueError as error:  # InvalidConditionsError, or a ColpittsParams refusal
         raise BagError(f"the recorded node parameters are not a loop's conditions: {error}") from None
 
 

@@ -19,6 +19,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from colpitts_core.simulate import Trajectory
+from colpitts_graph.condition_parameters import condition_parameters
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TYPE,
@@ -51,14 +52,10 @@ def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> Non
 
 def _run_parameters(trajectory: Trajectory, namespace: str) -> list[ParameterEvent]:
     """What the controller and the slave would have published on run_parameters for ``trajectory``'s conditions."""
-    scenario, conditions = trajectory.scenario, trajectory.scenario.conditions
-    controller = {
-        "delay_steps": conditions.delay_steps,
-        "noise_std": conditions.noise_std,
-        "noise_seed": conditions.noise_seed,
-        "enable_step": scenario.enable_step,
-    }
-    slave = dict(zip("abcde", scenario.slave_params.as_tuple()))
+    scenario = trajectory.scenario
+    parameters = condition_parameters(scenario)
+    controller = parameters[CONTROLLER_NODE] | {"enable_step": scenario.enable_step}
+    slave = parameters[SLAVE_NODE]
     return [
         ParameterEvent(
             node=absolute_name(node, namespace),

@@ -18,6 +18,7 @@ from colpitts_bringup.params_file import check_params_file, params_in_namespace
 from colpitts_bringup.processes import NodeSpec
 from colpitts_bringup.run_logs import log_path
 from colpitts_bringup.supervisor import RING_NODES, expected_endpoints
+from colpitts_graph.condition_parameters import condition_parameters
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
@@ -64,16 +65,12 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
 
     master = parameters(MASTER_NODE, MASTER_STATE_TOPIC, config.master_x0)
     master |= {"rtf": float(config.rtf), "steps": scenario.n_steps, "window": config.window, "lead": config.lead}
-    conditions = config.conditions
-    slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0)
-    if conditions.slave_params is not None:
-        slave |= dict(zip("abcde", conditions.slave_params.as_tuple()))
+    conditions = condition_parameters(scenario)
+    slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0) | conditions[SLAVE_NODE]
     controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {
         "sync_error_min_subscribers": len(endpoints[SYNC_ERROR_TOPIC][1]),
         "enable_step": scenario.enable_step,
-        "delay_steps": conditions.delay_steps,
-        "noise_std": conditions.noise_std,
-        "noise_seed": conditions.noise_seed,
+        **conditions[CONTROLLER_NODE],
     }
     by_node = {MASTER_NODE: master, SLAVE_NODE: slave, CONTROLLER_NODE: controller}
     return {absolute_name(node, config.namespace): {"ros__parameters": values} for node, values in by_node.items()}

@@ -13,16 +13,15 @@ from pathlib import Path
 import yaml
 
 from colpitts_bringup.supervisor import RING_NODES
+from colpitts_graph.condition_parameters import CONTROLLER_CONDITIONS, SLAVE_CONDITIONS
 from colpitts_graph.topics import absolute_name
 
 WILDCARD_NODES = ("/**", "**")  # rcl's "every node" keys of a --params-file
 # The loop's conditions are the launcher's options (--delay-steps, ...), not --params entries: the summary states
 # them and a run must be the scenario they describe.
 CONDITION_OPTIONS = {
-    "delay_steps": "--delay-steps",
-    "noise_std": "--noise-std",
-    "noise_seed": "--noise-seed",
-    **dict.fromkeys("abcde", "--slave-params or --mismatch"),
+    **dict(zip(CONTROLLER_CONDITIONS, ("--delay-steps", "--noise-std", "--noise-seed"))),
+    **dict.fromkeys(SLAVE_CONDITIONS, "--slave-params or --mismatch"),
 }
 
 
