@@ -107,7 +107,10 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> N
 
 
 PUBLISHER_CHECK_PERIOD_S = 0.1
-UNNAMED_GRACE_S = 1.0
+# An endpoint's node name comes with its participant's graph information, a reliable sample that, if lost, is
+# repaired at the writer's next heartbeat (Fast DDS: up to 3 s): the ring's own controller stayed unnamed for
+# over 1 s once (the slave then ended a sound run), so the grace covers one repair.
+UNNAMED_GRACE_S = 3.5
 
 
 class PublisherGuard:
@@ -116,7 +119,7 @@ class PublisherGuard:
 
     Checked from the ROS graph every ``PUBLISHER_CHECK_PERIOD_S`` of steady time, so no per-message cost; a
     publisher is noticed within that period of its discovery. The middleware may know an endpoint a moment
-    before its node's name (about 0.1 s here): an unnamed publisher is foreign once it stayed unnamed for
+    before its node's name (about 0.1 s here, once over 1 s): an unnamed publisher is foreign once it stayed unnamed for
     ``UNNAMED_GRACE_S``. Publishers are told apart by node name: a second graph with the same node names is the
     launcher's to refuse (it looks for one before it starts a run); one in another namespace is foreign here.
     """
