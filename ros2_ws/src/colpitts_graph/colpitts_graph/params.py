@@ -210,6 +210,38 @@ def _names_phrase(names: Sequence[str]) -> str:
     return f"parameter {names[0]}" if len(names) == 1 else f"one of the parameters {', '.join(names)}"
 
 
+# The services that take a list of names and answer one item per name: their type and the response's list field.
+_PER_NAME_SERVICES = {
+    "get_parameters": (GetParameters, "values"),
+    "describe_parameters": (DescribeParameters, "descriptors"),
+}
+
+
+def _call_for_names(node: Node, *, target: str, service: str, names: Sequence[str], timeout_s: float) -> list:
+    """One request for ``names`` to ``/<target>/<service>`` (one of ``_PER_NAME_SERVICES``); its answers, in order.
+
+    Raises
+    ------
+    ParameterServiceError
+        If the count of answers is not the count of names: a service that meets an undeclared name answers with
+        nothing at all (rclpy and rclcpp alike).
+    """
+    srv_type, answers = _PER_NAME_SERVICES[service]
+    names = list(names)
+    response = _call(
+        node,
+        target=target,
+        service=service,
+        srv_type=srv_type,
+        request=srv_type.Request(names=names),
+        timeout_s=timeout_s,
+    )
+    result = list(getattr(response, answers))
+    if len(result) != len(names):
+        raise ParameterServiceError(f"node {absolute_node_name(target)} does not declare {_names_phrase(names)}")
+    return result
+
+
 def list_parameters(node: Node, *, target: str, timeout_s: float) -> list[str]:
     """Names of all parameters declared on ``target``, in the node's order."""
     response = _call(
@@ -233,18 +265,8 @@ def get_parameter_values(
     ParameterServiceError
         If a name is not declared: the service then answers with no values at all (rclpy and rclcpp alike).
     """
-    names = list(names)
-    response = _call(
-        node,
-        target=target,
-        service="get_parameters",
-        srv_type=GetParameters,
-        request=GetParameters.Request(names=names),
-        timeout_s=timeout_s,
-    )
-    if len(response.values) != len(names):
-        raise ParameterServiceError(f"node {absolute_node_name(target)} does not declare {_names_phrase(names)}")
-    return dict(zip(names, response.values, strict=True))
+    values = _call_for_names(node, target=target, service="get_parameters", names=names, timeout_s=timeout_s)
+    return dict(zip(names, values, strict=True))
 
 
 def get_parameters(node: Node, *, target: str, names: Sequence[str], timeout_s: float) -> dict[str, object]:
@@ -257,18 +279,7 @@ def describe_parameters(
     node: Node, *, target: str, names: Sequence[str], timeout_s: float
 ) -> list[ParameterDescriptor]:
     """The descriptors (type, description, ranges, read-only, constraints) of ``names`` on ``target``, in order."""
-    names = list(names)
-    response = _call(
-        node,
-        target=target,
-        service="describe_parameters",
-        srv_type=DescribeParameters,
-        request=DescribeParameters.Request(names=names),
-        timeout_s=timeout_s,
-    )
-    if len(response.descriptors) != len(names):
-        raise ParameterServiceError(f"node {absolute_node_name(target)} does not declare {_names_phrase(names)}")
-    return list(response.descriptors)
+    return _call_for_names(node, target=target, service="describe_parameters", names=names, timeout_s=timeout_s)
 
 
 def set_parameters(
