@@ -31,7 +31,7 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
@@ -40,6 +40,7 @@ from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
     PublisherGuard,
@@ -101,27 +102,17 @@ class ControllerNode(Node):
         self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
         self._dt = declare_step_size(self)
         for name in ("k1", "k2", "k3"):
-            default = getattr(PAPER_GAINS, name)
-            low, high = _RANGES[name]
-            self.declare_parameter(
-                name,
-                default,
-                ParameterDescriptor(
-                    description=_DESCRIPTIONS[name],
-                    floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
-                ),
+            declare_described(
+                self, name, getattr(PAPER_GAINS, name), _DESCRIPTIONS[name], value_range=_RANGES[name], read_only=False
             )
-        self.declare_parameter(
+        self._enable_step = declare_described(
+            self,
             "enable_step",
             -1,
-            ParameterDescriptor(
-                description="The run's switch-on step k_on: an enable request made before it takes effect at it, "
-                "and U_{k_on} waits for a request to come; -1: requests take effect from the next step.",
-                integer_range=[IntegerRange(from_value=-1, to_value=2**40)],
-                read_only=True,
-            ),
+            "The run's switch-on step k_on: an enable request made before it takes effect at it, "
+            "and U_{k_on} waits for a request to come; -1: requests take effect from the next step.",
+            value_range=(-1, 2**40),
         )
-        self._enable_step = self.get_parameter("enable_step").value
         self._conditions = self._declare_conditions()
         self._delay = self._conditions.delay_steps
         self._noise_block, self._noise_rows = -1, []  # the block of measurement noise in use, as builtin floats
@@ -166,33 +157,28 @@ class ControllerNode(Node):
     def _declare_conditions(self) -> Conditions:
         """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)
         and return them as validated core ``Conditions``."""
-        for name, default, description, ranges in (
-            (
+        return Conditions(
+            delay_steps=declare_described(
+                self,
                 "delay_steps",
                 0,
                 "Transport delay d in steps: U_{j+d} is computed from the states measured at j.",
-                {"integer_range": [IntegerRange(from_value=0, to_value=RING_DEPTH // 2)]},
+                value_range=(0, RING_DEPTH // 2),
             ),
-            (
+            noise_std=declare_described(
+                self,
                 "noise_std",
                 0.0,
                 "Standard deviation of the noise on each measured state component (0: none).",
-                {"floating_point_range": [FloatingPointRange(from_value=0.0, to_value=1e6)]},
+                value_range=(0.0, 1e6),
             ),
-            (
+            noise_seed=declare_described(
+                self,
                 "noise_seed",
                 0,
                 "Seed of the measurement noise (colpitts_core.conditions.measurement_noise).",
-                {"integer_range": [IntegerRange(from_value=0, to_value=2**62)]},
+                value_range=(0, 2**62),
             ),
-        ):
-            self.declare_parameter(
-                name, default, ParameterDescriptor(description=description, read_only=True, **ranges)
-            )
-        return Conditions(
-            delay_steps=self.get_parameter("delay_steps").value,
-            noise_std=self.get_parameter("noise_std").value,
-            noise_seed=self.get_parameter("noise_seed").value,
         )
 
     def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:

@@ -19,9 +19,9 @@ import errno
 import socket
 
 import foxglove
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.node_support import spin_nodes
 from colpitts_graph.topics import FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
 from colpitts_recorder.message_definitions import leading_time_ns, message_class, message_definition
@@ -74,26 +74,21 @@ class FoxgloveBridge(Node):
 
     def __init__(self) -> None:
         super().__init__(FOXGLOVE_NODE)
-        for name, default, description, constraint in (
-            (
-                "port",
-                DEFAULT_PORT,
-                "TCP port of the Foxglove WebSocket server (0: any free port).",
-                {"integer_range": [IntegerRange(from_value=0, to_value=65535)]},
-            ),
-            ("host", DEFAULT_HOST, "Address the server binds (127.0.0.1: this machine only).", {}),
-            (
-                "forward_rate_hz",
-                DEFAULT_RATE_HZ,
-                "Messages per second of sim time forwarded per topic.",
-                {"floating_point_range": [FloatingPointRange(from_value=1e-3, to_value=1e9)]},
-            ),
-        ):
-            self.declare_parameter(
-                name, default, ParameterDescriptor(description=description, read_only=True, **constraint)
-            )
-        port, host = self.get_parameter("port").value, self.get_parameter("host").value
-        rate_hz = self.get_parameter("forward_rate_hz").value
+        port = declare_described(
+            self,
+            "port",
+            DEFAULT_PORT,
+            "TCP port of the Foxglove WebSocket server (0: any free port).",
+            value_range=(0, 65535),
+        )
+        host = declare_described(self, "host", DEFAULT_HOST, "Address the server binds (127.0.0.1: this machine only).")
+        rate_hz = declare_described(
+            self,
+            "forward_rate_hz",
+            DEFAULT_RATE_HZ,
+            "Messages per second of sim time forwarded per topic.",
+            value_range=(1e-3, 1e9),
+        )
         # The node's own context (not "_context": rclpy's), so that several bridges can live in one process.
         self._foxglove = foxglove.Context()
         period_ns = max(1, round(1e9 / rate_hz))

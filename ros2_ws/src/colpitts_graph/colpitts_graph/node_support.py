@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterEvent
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.logging import get_logger
@@ -31,6 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_msgs.msg import Header
 
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
 from colpitts_msgs.msg import OscillatorState
@@ -42,26 +43,20 @@ RATE_RANGE_HZ = (1.0, 1e6)  # the admissible rate_hz, declared by every ring nod
 
 def declare_step_size(node: Node) -> float:
     """Declare the read-only ``rate_hz`` parameter (steps per second of sim time); return h = 1 / rate_hz."""
-    node.declare_parameter(
+    rate_hz = declare_described(
+        node,
         "rate_hz",
         1000.0,
-        ParameterDescriptor(
-            description="Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
-            floating_point_range=[FloatingPointRange(from_value=RATE_RANGE_HZ[0], to_value=RATE_RANGE_HZ[1])],
-            read_only=True,
-        ),
+        "Steps per second of sim time; the step is h = 1 / rate_hz seconds.",
+        value_range=RATE_RANGE_HZ,
     )
-    return 1.0 / node.get_parameter("rate_hz").value
+    return 1.0 / rate_hz
 
 
 def declare_initial_state(node: Node, default: tuple[float, float, float], *, who: str) -> tuple[float, float, float]:
     """Declare the read-only ``initial_state`` parameter (x, y, z at t = 0) and return it, checked for 3 components."""
-    node.declare_parameter(
-        "initial_state",
-        list(default),
-        ParameterDescriptor(description=f"{who} state (x, y, z) at t = 0.", read_only=True),
-    )
-    state = tuple(float(v) for v in node.get_parameter("initial_state").value)
+    value = declare_described(node, "initial_state", list(default), f"{who} state (x, y, z) at t = 0.")
+    state = tuple(float(v) for v in value)
     if len(state) != 3:
         raise ValueError(f"initial_state must have 3 components, got {len(state)}")
     return state  # type: ignore[return-value]
@@ -152,17 +147,14 @@ class PublisherGuard:
 def declare_min_subscribers(node: Node, topic: str, *, name: str = "min_subscribers", default: int = 1) -> int:
     """Declare and read the parameter ``name`` (``min_subscribers``): matches ``topic`` needs before the node
     publishes."""
-    node.declare_parameter(
+    return declare_described(
+        node,
         name,
         default,
-        ParameterDescriptor(
-            description=f"Matched subscriptions {topic} needs before the first message (the launcher sets it, "
-            "so that no subscriber it waits for, e.g. a recorder, misses the start).",
-            integer_range=[IntegerRange(from_value=0, to_value=100)],
-            read_only=True,
-        ),
+        f"Matched subscriptions {topic} needs before the first message (the launcher sets it, "
+        "so that no subscriber it waits for, e.g. a recorder, misses the start).",
+        value_range=(0, 100),
     )
-    return node.get_parameter(name).value
 
 
 def connection_gap(

@@ -18,8 +18,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+
+from colpitts_graph.descriptors import declare_described
 
 STATE_RECORD = np.dtype(
     [("published", "f8"), ("deadline", "f8"), ("step", "i8"), ("x", "f8"), ("y", "f8"), ("z", "f8")]
@@ -50,16 +51,13 @@ class PublishLog:
     """Appends records of ``dtype`` to the file named by the node's ``publish_log`` parameter ('' = not kept)."""
 
     def __init__(self, node: Node, dtype: np.dtype) -> None:
-        node.declare_parameter(
+        path = declare_described(
+            node,
             "publish_log",
             "",
-            ParameterDescriptor(
-                description="File to append a record of every published message to (the launcher's source of "
-                "the run summary); empty: not kept.",
-                read_only=True,
-            ),
+            "File to append a record of every published message to (the launcher's source of the run summary); "
+            "empty: not kept.",
         )
-        path = node.get_parameter("publish_log").value
         self._file = open(path, "wb") if path else None  # noqa: SIM115 - open for the node's lifetime
         self._block = np.zeros(BLOCK_RECORDS, dtype=dtype)
         self._count = 0

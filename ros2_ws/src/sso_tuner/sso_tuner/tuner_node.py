@@ -13,12 +13,12 @@ import json
 import sys
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from colpitts_core.scenario import Scenario
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.params import ParameterServiceError, absolute_node_name
 from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
@@ -29,34 +29,18 @@ BAD_PARAMETER = 2
 _MAX_INT = 2**31 - 1
 
 
-def _float_range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=low, to_value=high)]
-
-
-def _int_range(low: int, high: int) -> list[IntegerRange]:
-    return [IntegerRange(from_value=low, to_value=high)]
-
-
-# name -> (default, description, descriptor keyword arguments)
+# name -> (default, description, range or None)
 PARAMETERS = {
-    "algorithm": ("sso", f"Optimiser: {' or '.join(ALGORITHMS)}.", {}),
-    "seed": (0, "Seed of the run's numpy random generator.", {"integer_range": _int_range(0, _MAX_INT)}),
-    "population": (50, "Population size (sharks or particles).", {"integer_range": _int_range(2, 100_000)}),
-    "iterations": (30, "Iterations (SSO stages).", {"integer_range": _int_range(1, 100_000)}),
-    "dt": (1e-3, "Step size h of the simulated scenario, s.", {"floating_point_range": _float_range(1e-6, 1.0)}),
-    "t_final": (70.0, "Horizon t_f of the TSS, s.", {"floating_point_range": _float_range(1e-3, 1e6)}),
-    "enable_at": (
-        0.0,
-        "Controller on from this time in the simulated scenario, s.",
-        {"floating_point_range": _float_range(0.0, 1e6)},
-    ),
-    "target": (DEFAULT_TARGET, "Controller node to push k1 and k3 to.", {}),
-    "push": (False, "Set k1 and k3 on the target in one SetParametersAtomically call after tuning.", {}),
-    "push_timeout": (
-        10.0,
-        "Seconds to wait for the target and for its answer.",
-        {"floating_point_range": _float_range(0.01, 3600.0)},
-    ),
+    "algorithm": ("sso", f"Optimiser: {' or '.join(ALGORITHMS)}.", None),
+    "seed": (0, "Seed of the run's numpy random generator.", (0, _MAX_INT)),
+    "population": (50, "Population size (sharks or particles).", (2, 100_000)),
+    "iterations": (30, "Iterations (SSO stages).", (1, 100_000)),
+    "dt": (1e-3, "Step size h of the simulated scenario, s.", (1e-6, 1.0)),
+    "t_final": (70.0, "Horizon t_f of the TSS, s.", (1e-3, 1e6)),
+    "enable_at": (0.0, "Controller on from this time in the simulated scenario, s.", (0.0, 1e6)),
+    "target": (DEFAULT_TARGET, "Controller node to push k1 and k3 to.", None),
+    "push": (False, "Set k1 and k3 on the target in one SetParametersAtomically call after tuning.", None),
+    "push_timeout": (10.0, "Seconds to wait for the target and for its answer.", (0.01, 3600.0)),
 }
 
 
@@ -65,11 +49,10 @@ class TunerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        for name, (default, description, ranges) in PARAMETERS.items():
-            self.declare_parameter(
-                name, default, ParameterDescriptor(description=description, read_only=True, **ranges)
-            )
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
+        value = {
+            name: declare_described(self, name, default, description, value_range=value_range)
+            for name, (default, description, value_range) in PARAMETERS.items()
+        }
         scenario = Scenario(dt=value["dt"], t_final=value["t_final"], enable_at=value["enable_at"])
         self.setup = TuningSetup(
             algorithm=value["algorithm"],
