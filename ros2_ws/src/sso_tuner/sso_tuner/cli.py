@@ -80,22 +80,16 @@ def add_tuning_options(parser: ArgumentParser, *, seed_help: str) -> None:
     parser.add_argument("--seed", type=int_at_least(0), default=0, help=seed_help)
     parser.add_argument("--population", type=int_at_least(2), default=50, help="population size (default 50)")
     parser.add_argument("--iterations", type=positive_int, default=30, help="iterations / SSO stages (default 30)")
-    parser.add_argument(
-        "--k1-bounds",
-        type=finite_float,
-        nargs=2,
-        default=DEFAULT_K1_BOUNDS,
-        metavar=("LO", "HI"),
-        help="search interval of k1, inside 0 <= k1 < b (default %(default)s)",
-    )
-    parser.add_argument(
-        "--k3-bounds",
-        type=finite_float,
-        nargs=2,
-        default=DEFAULT_K3_BOUNDS,
-        metavar=("LO", "HI"),
-        help="search interval of k3, inside k3 >= 0 (default %(default)s)",
-    )
+    # The search box: one interval per tuned gain, each with the condition that gain must meet.
+    for gain, default, condition in (("k1", DEFAULT_K1_BOUNDS, "0 <= k1 < b"), ("k3", DEFAULT_K3_BOUNDS, "k3 >= 0")):
+        parser.add_argument(
+            f"--{gain}-bounds",
+            type=finite_float,
+            nargs=2,
+            default=default,
+            metavar=("LO", "HI"),
+            help=f"search interval of {gain}, inside {condition} (default %(default)s)",
+        )
     add_scenario_options(parser)
 
 
