@@ -124,14 +124,7 @@ def format_text(summary: dict) -> str:
 
 
 def save_states(path: str, record: RunRecord) -> None:
-    """Write the published arrays to ``path`` (.npz): t, master, slave, u, enabled, gains, dt."""
-    np.savez(
-        path,
-        t=record.t,
-        master=record.master,
-        slave=record.slave,
-        u=record.u,
-        enabled=record.enabled,
-        gains=record.gains,
-        dt=record.dt,
-    )
+    """Write the published arrays to ``path`` (.npz), each under its field's name: t, master, slave, u, enabled,
+    gains, dt."""
+    fields = ("t", "master", "slave", "u", "enabled", "gains", "dt")
+    np.savez(path, **{name: getattr(record, name) for name in fields})
