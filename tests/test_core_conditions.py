@@ -69,15 +69,15 @@ def test_delay_mismatch_and_noise_semantics_by_hand():
     scenario = Scenario(dt=0.01, t_final=0.5, enable_at=0.1, conditions=conditions)
     run = simulate(scenario, Gains(k1=k1, k3=k3))
     noise = measurement_noise(seed=4, std=0.05, first_step=0, n_steps=50)
-    a, b, c, dd, e = PAPER_PARAMS.as_tuple()
+    params = PAPER_PARAMS.as_tuple()
     assert np.all(run.u[: k_on + d] == 0.0) and run.u[k_on + d] != 0.0
     for k in range(50):
         j = k - d  # the step whose measurements reach the slave at step k
         measured = (*(run.master[j] + noise[j, :3]), *(run.slave[j] + noise[j, 3:]))
-        expected = control_input(*measured, k1, k3, (a, b, c, dd, e)) if j >= k_on else 0.0
+        expected = control_input(*measured, k1, k3, params) if j >= k_on else 0.0
         assert run.u[k] == expected, k
-        np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], expected, 0.01, *MISMATCH.as_tuple()))
-        np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, a, b, c, dd, e))
+        np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], expected, 0.01, MISMATCH.as_tuple()))
+        np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, params))
     # TSS from k_on, on the true states; the batch path agrees.
     assert run.tss == tss(run.master, run.slave, dt=0.01, start_step=k_on)
     assert BatchEvaluator(scenario)(np.array([[k1, k3]]))[0] == pytest.approx(run.tss, rel=1e-12)

@@ -39,14 +39,14 @@ def test_invalid_scenarios_are_rejected_with_the_setting_named(kwargs, word):
 def test_scheme_holds_u_over_the_step_and_is_off_before_the_enable_step():
     scenario = Scenario(dt=0.01, t_final=0.5, enable_at=0.2)
     run = simulate(scenario, Gains(k1=0.1, k3=2.0))
-    a, b, c, d, e = PAPER_PARAMS.as_tuple()
+    params = PAPER_PARAMS.as_tuple()
     assert run.master.shape == run.slave.shape == (51, 3) and run.u.shape == (50,)
     assert np.all(run.u[:20] == 0.0) and np.all(run.u[20:] != 0.0)
     for k in (0, 19, 20, 35):
-        u = control_input(*run.master[k], *run.slave[k], 0.1, 2.0, (a, b, c, d, e)) if k >= 20 else 0.0
+        u = control_input(*run.master[k], *run.slave[k], 0.1, 2.0, params) if k >= 20 else 0.0
         assert run.u[k] == u
-        np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], u, 0.01, a, b, c, d, e))
-        np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, a, b, c, d, e))
+        np.testing.assert_array_equal(run.slave[k + 1], rk4_step(*run.slave[k], u, 0.01, params))
+        np.testing.assert_array_equal(run.master[k + 1], rk4_step(*run.master[k], 0.0, 0.01, params))
 
 
 def test_master_does_not_depend_on_the_gains():

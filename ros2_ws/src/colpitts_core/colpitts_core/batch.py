@@ -30,12 +30,12 @@ from colpitts_core.stepper import rk4_step
 
 
 @numba.njit(cache=True)
-def _master_trajectory(x0, n_steps, h, a, b, c, d, e):
+def _master_trajectory(x0, n_steps, h, params):
     out = np.empty((n_steps + 1, 3))
     x, y, z = x0[0], x0[1], x0[2]
     out[0, 0], out[0, 1], out[0, 2] = x, y, z
     for k in range(n_steps):
-        x, y, z = rk4_step(x, y, z, 0.0, h, a, b, c, d, e)
+        x, y, z = rk4_step(x, y, z, 0.0, h, params)
         out[k + 1, 0], out[k + 1, 1], out[k + 1, 2] = x, y, z
     return out
 
@@ -77,8 +77,13 @@ def _tss_kernel(
         master = masters[master_of[cond]]
         noisy = noise_of[cond] >= 0
         law = (law_params[cond, 0], law_params[cond, 1], law_params[cond, 2], law_params[cond, 3], law_params[cond, 4])
-        sa, sb, sc = slave_params[cond, 0], slave_params[cond, 1], slave_params[cond, 2]
-        sd, se = slave_params[cond, 3], slave_params[cond, 4]
+        slave = (
+            slave_params[cond, 0],
+            slave_params[cond, 1],
+            slave_params[cond, 2],
+            slave_params[cond, 3],
+            slave_params[cond, 4],
+        )
         ring_size = delays[cond] + 1
         gain1 = k1[lo:hi].copy()
         gain3 = k3[lo:hi].copy()
@@ -94,7 +99,7 @@ def _tss_kernel(
         final = np.zeros(m)
         for _ in range(enable_step):
             for j in range(m):
-                xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, sa, sb, sc, sd, se)
+                xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, slave)
         # |e|^2 at the first controlled step starts the trapezoid sum.
         for j in range(m):
             e1, e2, e3 = master[enable_step, 0] - xs[j], master[enable_step, 1] - ys[j], master[enable_step, 2] - zs[j]
@@ -113,7 +118,7 @@ def _tss_kernel(
             in_final = k >= final_step
             for j in range(m):
                 computed[j] = control_input(xm, ym, zm, xs[j] + nxs, ys[j] + nys, zs[j] + nzs, gain1[j], gain3[j], law)
-                x, y, z = rk4_step(xs[j], ys[j], zs[j], applied[j], h, sa, sb, sc, sd, se)
+                x, y, z = rk4_step(xs[j], ys[j], zs[j], applied[j], h, slave)
                 xs[j], ys[j], zs[j] = x, y, z
                 e1, e2, e3 = xn - x, yn - y, zn - z
                 q = e1 * e1 + e2 * e2 + e3 * e3
@@ -223,7 +228,7 @@ class ConditionsEvaluator:
         check_memory(first, masters=len(distinct_masters), noises=len(distinct_noises))
         n, k_on = first.n_steps, first.enable_step
         self._masters = np.stack(
-            [_master_trajectory(np.asarray(x0, dtype=float), n, first.dt, *p.as_tuple()) for p, x0 in distinct_masters]
+            [_master_trajectory(np.asarray(x0, dtype=float), n, first.dt, p.as_tuple()) for p, x0 in distinct_masters]
         )
         self._noises = np.empty((len(distinct_noises), n - k_on, 6))
         for i, (seed, std) in enumerate(distinct_noises):

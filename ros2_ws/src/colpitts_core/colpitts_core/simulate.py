@@ -80,8 +80,8 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
         measured.append(states)
         if k - delay >= k_on:
             u[k] = control_input(*measured[0], gains.k1, gains.k3, params)
-        xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, *params)
-        xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, *slave_params)
+        xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, params)
+        xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, slave_params)
         master[k + 1] = xm, ym, zm
         slave[k + 1] = xs, ys, zs
     return Trajectory(scenario=scenario, gains=gains, t=np.arange(n + 1) * h, master=master, slave=slave, u=u)

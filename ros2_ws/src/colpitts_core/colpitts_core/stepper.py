@@ -13,11 +13,13 @@ from colpitts_core.model import derivatives
 
 
 @register_jitable
-def rk4_step(x, y, z, u, h, a, b, c, d, e):
+def rk4_step(x, y, z, u, h, params):
     """Advance eq. (2) by one classical RK4 step of size ``h`` with ``u`` held constant.
 
-    Returns the state (x, y, z) at t + h. Elementwise on floats or arrays.
+    ``params`` is the tuple ``(a, b, c, d, e)`` of the oscillator's parameters (``ColpittsParams.as_tuple()``), as
+    ``control_input`` takes them. Returns the state (x, y, z) at t + h. Elementwise on floats or arrays.
     """
+    a, b, c, d, e = params
     k1x, k1y, k1z = derivatives(x, y, z, u, a, b, c, d, e)
     k2x, k2y, k2z = derivatives(x + 0.5 * h * k1x, y + 0.5 * h * k1y, z + 0.5 * h * k1z, u, a, b, c, d, e)
     k3x, k3y, k3z = derivatives(x + 0.5 * h * k2x, y + 0.5 * h * k2y, z + 0.5 * h * k2z, u, a, b, c, d, e)

@@ -162,7 +162,6 @@ class MasterNode(Node):
         if self._rtf > 0.0:
             due = int((time.perf_counter() - self._t0) * self._rtf / self._h) + self._lead
             limit = min(limit, due)
-        a, b, c, d, e = self._params
         period = self._h / self._rtf if self._rtf > 0.0 else math.nan
         while self._next <= limit:
             k = self._next
@@ -174,7 +173,7 @@ class MasterNode(Node):
             self._state_pub.publish(self._msg)
             self._next = k + 1
             if k < self._last:
-                self._state = rk4_step(*self._state, 0.0, self._h, a, b, c, d, e)
+                self._state = rk4_step(*self._state, 0.0, self._h, self._params)
                 check_finite(self, "master state", k + 1, self._state)
 
     def _window_end(self) -> int:

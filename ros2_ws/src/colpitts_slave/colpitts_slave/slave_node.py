@@ -110,7 +110,7 @@ class SlaveNode(Node):
             )
             return
         check_finite(self, "control input", msg.step, (msg.u,), received=(CONTROL_TOPIC, CONTROLLER_NODE))
-        self._state = rk4_step(*self._state, msg.u, self._h, *self._params)
+        self._state = rk4_step(*self._state, msg.u, self._h, self._params)
         self._step += 1
         check_finite(self, "slave state", self._step, self._state)
         self._publish()
