@@ -2,13 +2,19 @@
 
 Nodes started by the tests inherit it, so two test runs on one machine never
 hear each other; discovery stays on localhost (env.sh sets the range).
+Also the fixtures that several test modules share.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import pytest
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 # Domain IDs 1..100 are safe for Fast DDS port arithmetic; 0 and 42 are left to users.
 _domain = 1 + os.getpid() % 100
@@ -26,3 +32,12 @@ def context():
     rclpy.init()
     yield
     rclpy.shutdown()
+
+
+@pytest.fixture(scope="module")
+def client(request: pytest.FixtureRequest) -> Iterator[Node]:
+    """A node of the module's own for calling other nodes' parameter services (``colpitts_graph.params``)."""
+    from colpitts_graph.params import parameter_client_node  # here, not at collection: most tests need no ROS
+
+    with parameter_client_node(name=f"_{request.module.__name__}_{os.getpid()}") as node:
+        yield node

@@ -7,7 +7,13 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
 def start(command: list[str], *, output: int = subprocess.DEVNULL) -> subprocess.Popen:
@@ -24,6 +30,22 @@ def stop(process: subprocess.Popen) -> None:
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+@contextmanager
+def parameter_node(
+    client: Node, command: list[str], name: str, *, timeout_s: float, output: int = subprocess.DEVNULL
+) -> Iterator[str]:
+    """Run the node ``name`` as ``command`` (``start``); yields ``name`` once ``client`` sees its parameter services,
+    stops it after."""
+    from colpitts_graph.params import wait_for_node_parameters  # here, not at import: most users need no rclpy
+
+    process = start(command, output=output)
+    try:
+        wait_for_node_parameters(client, target=name, timeout_s=timeout_s)
+        yield name
+    finally:
+        stop(process)
 
 
 def children(pid: int) -> list[int]:

@@ -7,7 +7,6 @@ through the API, so the tests do not depend on their order.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import threading
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from node_processes import start, stop
+from node_processes import parameter_node
 from param_target_node import DESCRIPTIONS, INITIAL_GAINS, RANGES
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters
@@ -34,7 +33,6 @@ from colpitts_graph.params import (
     describe_parameters,
     get_parameters,
     list_parameters,
-    parameter_client_node,
     set_parameters,
     set_parameters_atomically,
     wait_for_node_parameters,
@@ -49,30 +47,17 @@ CLI = [sys.executable, "-m", "colpitts_bringup.param"]
 
 
 @pytest.fixture(scope="module")
-def client() -> Iterator[Node]:
-    with parameter_client_node(name=f"_test_param_cli_{os.getpid()}") as node:
-        yield node
-
-
-@pytest.fixture(scope="module")
 def target(client: Node) -> Iterator[str]:
-    target_node = str(Path(__file__).with_name("param_target_node.py"))
-    process = start([sys.executable, target_node, TARGET], output=subprocess.PIPE)
-    try:
-        wait_for_node_parameters(client, target=TARGET, timeout_s=TIMEOUT_S)
-        yield TARGET
-    finally:
-        stop(process)
+    command = [sys.executable, str(Path(__file__).with_name("param_target_node.py")), TARGET]
+    with parameter_node(client, command, TARGET, timeout_s=TIMEOUT_S, output=subprocess.PIPE) as name:
+        yield name
 
 
 @pytest.fixture(scope="module")
 def controller(client: Node) -> Iterator[str]:
-    process = start([sys.executable, "-m", "backstepping_controller"], output=subprocess.PIPE)
-    try:
-        wait_for_node_parameters(client, target=CONTROLLER_NODE, timeout_s=TIMEOUT_S)
-        yield CONTROLLER_NODE
-    finally:
-        stop(process)
+    command = [sys.executable, "-m", "backstepping_controller"]
+    with parameter_node(client, command, CONTROLLER_NODE, timeout_s=TIMEOUT_S, output=subprocess.PIPE) as name:
+        yield name
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:

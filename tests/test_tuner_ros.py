@@ -7,16 +7,15 @@ A stand-in node that refuses every set checks the rejection path.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from collections.abc import Iterator
 
 import pytest
-from node_processes import start, stop
+from node_processes import parameter_node
 from rclpy.node import Node
 
-from colpitts_graph.params import get_parameters, parameter_client_node, wait_for_node_parameters
+from colpitts_graph.params import get_parameters
 from colpitts_graph.topics import CONTROLLER_NODE
 
 pytestmark = pytest.mark.ros
@@ -46,28 +45,17 @@ def run(*command: str) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def client() -> Iterator[Node]:
-    with parameter_client_node(name=f"_test_tuner_ros_{os.getpid()}") as node:
-        yield node
-
-
-def _node(client: Node, command: list[str], name: str) -> Iterator[str]:
-    process = start(command)
-    try:
-        wait_for_node_parameters(client, target=name, timeout_s=TIMEOUT_S)
-        yield name
-    finally:
-        stop(process)
-
-
-@pytest.fixture(scope="module")
 def controller(client: Node) -> Iterator[str]:
-    yield from _node(client, [sys.executable, "-m", "backstepping_controller"], CONTROLLER_NODE)
+    command = [sys.executable, "-m", "backstepping_controller"]
+    with parameter_node(client, command, CONTROLLER_NODE, timeout_s=TIMEOUT_S) as name:
+        yield name
 
 
 @pytest.fixture(scope="module")
 def locked(client: Node) -> Iterator[str]:
-    yield from _node(client, [sys.executable, "-c", LOCKED_NODE_SOURCE], LOCKED_NODE)
+    command = [sys.executable, "-c", LOCKED_NODE_SOURCE]
+    with parameter_node(client, command, LOCKED_NODE, timeout_s=TIMEOUT_S) as name:
+        yield name
 
 
 def gains(client: Node, target: str) -> dict[str, float]:
@@ -137,7 +125,8 @@ def test_the_ros2_run_executable_runs_the_node():
 @pytest.fixture(scope="module")
 def namespaced_controller(client: Node) -> Iterator[str]:
     command = [sys.executable, "-m", "backstepping_controller", "--ros-args", "-r", "__ns:=/lab_a"]
-    yield from _node(client, command, f"/lab_a/{CONTROLLER_NODE}")
+    with parameter_node(client, command, f"/lab_a/{CONTROLLER_NODE}", timeout_s=TIMEOUT_S) as name:
+        yield name
 
 
 def test_push_and_the_param_command_reach_a_controller_in_a_namespace(client, namespaced_controller):
