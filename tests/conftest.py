@@ -8,7 +8,8 @@ Also the fixtures that several test modules share.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pytest
@@ -41,3 +42,22 @@ def client(request: pytest.FixtureRequest) -> Iterator[Node]:
 
     with parameter_client_node(name=f"_{request.module.__name__}_{os.getpid()}") as node:
         yield node
+
+
+@pytest.fixture(scope="session")
+def simulated_bag(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+    """``simulated_bag(t_final=, enable_at=, chunk_size=)``: a new bag of an offline run (h = 1 ms, k1 = 0, k3 = 2.5)
+    as the graph would record it, in ``chunk_size``-byte chunks; its path."""
+    from colpitts_analysis.simulated_bag import write_trajectory_bag  # here, not at collection: most tests need none
+    from colpitts_core.gains import Gains
+    from colpitts_core.scenario import Scenario
+    from colpitts_core.simulate import simulate
+    from colpitts_recorder.bag_writer import WriterOptions
+
+    def make(*, t_final: float, enable_at: float, chunk_size: int) -> Path:
+        path = tmp_path_factory.mktemp("bag") / "run"
+        trajectory = simulate(Scenario(dt=1e-3, t_final=t_final, enable_at=enable_at), Gains(k1=0.0, k3=2.5))
+        write_trajectory_bag(path, trajectory, options=WriterOptions(chunk_size=chunk_size))
+        return path
+
+    return make

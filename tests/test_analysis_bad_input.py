@@ -14,20 +14,13 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from colpitts_analysis.cli import main
-from colpitts_analysis.simulated_bag import write_trajectory_bag
-from colpitts_core.gains import Gains
-from colpitts_core.scenario import Scenario
-from colpitts_core.simulate import simulate
-from colpitts_recorder.bag_writer import BagWriter, WriterOptions
+from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import MessageDefinition, message_definition
 
 
 @pytest.fixture(scope="module")
-def good(tmp_path_factory):
-    path = tmp_path_factory.mktemp("good") / "run"
-    trajectory = simulate(Scenario(dt=1e-3, t_final=1.0, enable_at=0.2), Gains(k1=0.0, k3=2.5))
-    write_trajectory_bag(path, trajectory, options=WriterOptions(chunk_size=4096))
-    return path
+def good(simulated_bag):
+    return simulated_bag(t_final=1.0, enable_at=0.2, chunk_size=4096)
 
 
 def _cli(*args):

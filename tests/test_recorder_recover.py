@@ -9,21 +9,13 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.highlevel import AnyReader
 
 from colpitts_analysis.cli import main
-from colpitts_analysis.simulated_bag import write_trajectory_bag
-from colpitts_core.gains import Gains
-from colpitts_core.scenario import Scenario
-from colpitts_core.simulate import simulate
-from colpitts_recorder.bag_writer import WriterOptions
 from colpitts_recorder.metadata import read_metadata
 from colpitts_recorder.recover import RecoverError, recover
 
 
 @pytest.fixture(scope="module")
-def bag(tmp_path_factory):
-    path = tmp_path_factory.mktemp("src") / "run"
-    trajectory = simulate(Scenario(dt=1e-3, t_final=1.5, enable_at=0.5), Gains(k1=0.0, k3=2.5))
-    write_trajectory_bag(path, trajectory, options=WriterOptions(chunk_size=8192))
-    return path
+def bag(simulated_bag):
+    return simulated_bag(t_final=1.5, enable_at=0.5, chunk_size=8192)
 
 
 def _chunks(path):
