@@ -32,7 +32,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
 
@@ -47,13 +46,12 @@ from colpitts_graph.node_support import (
     check_finite,
     connection_gap,
     declare_min_subscribers,
-    declare_step_size,
     set_stamp,
     spin_nodes,
     steady_timer,
 )
-from colpitts_graph.parameter_service import RingParameterService
-from colpitts_graph.publish_log import CONTROL_RECORD, PublishLog
+from colpitts_graph.publish_log import CONTROL_RECORD
+from colpitts_graph.ring_node import RingNode
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
@@ -94,13 +92,11 @@ def enable_response(*, enable: bool, enabled: bool, next_step: int, dt: float) -
     return True, f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
 
 
-class ControllerNode(Node):
+class ControllerNode(RingNode):
     """U_k = control_input(M_k, S_k; k1, k3) when enabled, else 0, published on /controller/u."""
 
     def __init__(self) -> None:
-        super().__init__(CONTROLLER_NODE, start_parameter_services=False)
-        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
-        self._dt = declare_step_size(self)
+        super().__init__(CONTROLLER_NODE, CONTROL_RECORD)
         for name in ("k1", "k2", "k3"):
             declare_described(
                 self, name, getattr(PAPER_GAINS, name), _DESCRIPTIONS[name], value_range=_RANGES[name], read_only=False
@@ -150,7 +146,6 @@ class ControllerNode(Node):
         self._msg.header.frame_id = "controller"
         self._sync_msg = SyncError()
         self._sync_msg.header.frame_id = "controller"
-        self._log = PublishLog(self, CONTROL_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE})
 
@@ -205,7 +200,7 @@ class ControllerNode(Node):
         ``enable_step`` if that is later)."""
         effective = max(self._next_step, self._enable_step) if request.data else self._next_step
         response.success, response.message = enable_response(
-            enable=request.data, enabled=self._enabled_from is not None, next_step=effective, dt=self._dt
+            enable=request.data, enabled=self._enabled_from is not None, next_step=effective, dt=self._h
         )
         if response.success:
             self._enabled_from = effective if request.data else None
@@ -308,8 +303,8 @@ class ControllerNode(Node):
         """Publish U_k (computed from the states measured at step ``measured``; -1: none) with the gains."""
         k1, k2, k3 = self._gains
         msg = self._msg
-        msg.step, msg.t, msg.u, msg.enabled = k, k * self._dt, u, enabled
-        set_stamp(msg.header, k * self._dt)
+        msg.step, msg.t, msg.u, msg.enabled = k, k * self._h, u, enabled
+        set_stamp(msg.header, k * self._h)
         msg.k1, msg.k2, msg.k3 = k1, k2, k3
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
@@ -317,17 +312,12 @@ class ControllerNode(Node):
 
     def _publish_sync_error(self, j: int, e1: float, e2: float, e3: float) -> None:
         msg = self._sync_msg
-        msg.step, msg.t, msg.e1, msg.e2, msg.e3, msg.norm = j, j * self._dt, e1, e2, e3, self._error_norm
-        set_stamp(msg.header, j * self._dt)
+        msg.step, msg.t, msg.e1, msg.e2, msg.e3, msg.norm = j, j * self._h, e1, e2, e3, self._error_norm
+        set_stamp(msg.header, j * self._h)
         self._sync_pub.publish(msg)
 
     def _look_for_listeners(self) -> None:
         self._sync_listened = self._sync_pub.get_subscription_count() > 0
-
-    def destroy_node(self) -> None:
-        """Close the publish log before going."""
-        self._log.close()
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

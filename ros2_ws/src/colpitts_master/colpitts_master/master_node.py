@@ -17,13 +17,12 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
     PublisherGuard,
@@ -31,12 +30,11 @@ from colpitts_graph.node_support import (
     connection_gap,
     declare_initial_state,
     declare_min_subscribers,
-    declare_step_size,
     spin_nodes,
     state_message,
 )
-from colpitts_graph.parameter_service import RingParameterService
-from colpitts_graph.publish_log import STATE_RECORD, PublishLog
+from colpitts_graph.publish_log import STATE_RECORD
+from colpitts_graph.ring_node import RingNode
 from colpitts_graph.topics import (
     CLOCK_QOS,
     CLOCK_TOPIC,
@@ -56,56 +54,45 @@ from colpitts_msgs.msg import OscillatorState
 _MAX_STEPS = 2**40
 
 
-class MasterNode(Node):
+class MasterNode(RingNode):
     """Publishes M_0, M_1, ... on /master/state and /clock, paced and gated by the slave's progress."""
 
     def __init__(self) -> None:
-        super().__init__(MASTER_NODE, start_parameter_services=False)
-        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
-        self._h = declare_step_size(self)
-        self.declare_parameter(
+        super().__init__(MASTER_NODE, STATE_RECORD)
+        self._rtf = declare_described(
+            self,
             "rtf",
             1.0,
-            ParameterDescriptor(
-                description="Real-time factor: 1 = real time, 2 = twice as fast, 0 = as fast as possible.",
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e3)],
-                read_only=True,
-            ),
+            "Real-time factor: 1 = real time, 2 = twice as fast, 0 = as fast as possible.",
+            value_range=(0.0, 1e3),
         )
-        self.declare_parameter(
-            "steps",
-            0,
-            ParameterDescriptor(
-                description="Last step N to publish (states M_0..M_N); 0 = run until stopped.",
-                integer_range=[IntegerRange(from_value=0, to_value=_MAX_STEPS)],
-                read_only=True,
-            ),
+        self._last = (
+            declare_described(
+                self,
+                "steps",
+                0,
+                "Last step N to publish (states M_0..M_N); 0 = run until stopped.",
+                value_range=(0, _MAX_STEPS),
+            )
+            or _MAX_STEPS
         )
-        self.declare_parameter(
+        self._window = declare_described(
+            self,
             "window",
             DEFAULT_WINDOW,
-            ParameterDescriptor(
-                description="How many steps the master may run ahead of the slave (pipelining).",
-                integer_range=[IntegerRange(from_value=WINDOW_RANGE[0], to_value=WINDOW_RANGE[1])],
-                read_only=True,
-            ),
+            "How many steps the master may run ahead of the slave (pipelining).",
+            value_range=WINDOW_RANGE,
         )
-        self.declare_parameter(
+        self._lead = declare_described(
+            self,
             "lead",
             DEFAULT_LEAD,
-            ParameterDescriptor(
-                description="With rtf > 0: how many steps ahead of real time M_k (and /clock) are published, "
-                "< window; the pipelining slack of the real-time deadline.",
-                integer_range=[IntegerRange(from_value=LEAD_RANGE[0], to_value=LEAD_RANGE[1])],
-                read_only=True,
-            ),
+            "With rtf > 0: how many steps ahead of real time M_k (and /clock) are published, "
+            "< window; the pipelining slack of the real-time deadline.",
+            value_range=LEAD_RANGE,
         )
         self._state = declare_initial_state(self, MASTER_X0, who="Master")
         self._min_subscribers = declare_min_subscribers(self, MASTER_STATE_TOPIC)
-        self._rtf = self.get_parameter("rtf").value
-        self._last = self.get_parameter("steps").value or _MAX_STEPS
-        self._window = self.get_parameter("window").value
-        self._lead = self.get_parameter("lead").value
         if not lead_window_admissible(self._lead, self._window):  # the ranges hold, so: lead >= window
             raise ValueError(f"lead = {self._lead} must be < window = {self._window}")
         self._params = PAPER_PARAMS.as_tuple()
@@ -121,7 +108,6 @@ class MasterNode(Node):
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
         self._t0: float | None = None
-        self._log = PublishLog(self, STATE_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {SLAVE_STATE_TOPIC: SLAVE_NODE})
 
@@ -189,11 +175,6 @@ class MasterNode(Node):
     def on_deadline(self) -> None:
         """The spinner's wakeup at a step's deadline."""
         self._publish_due()
-
-    def destroy_node(self) -> None:
-        """Close the publish log before going."""
-        self._log.close()
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,13 +16,12 @@ import time
 from dataclasses import astuple
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from colpitts_core.conditions import Conditions
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0, ColpittsParams
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import (
     PublisherGuard,
@@ -30,23 +29,20 @@ from colpitts_graph.node_support import (
     connection_gap,
     declare_initial_state,
     declare_min_subscribers,
-    declare_step_size,
     spin_nodes,
     state_message,
 )
-from colpitts_graph.parameter_service import RingParameterService
-from colpitts_graph.publish_log import STATE_RECORD, PublishLog
+from colpitts_graph.publish_log import STATE_RECORD
+from colpitts_graph.ring_node import RingNode
 from colpitts_graph.topics import CONTROL_TOPIC, CONTROLLER_NODE, RING_QOS, SLAVE_NODE, SLAVE_STATE_TOPIC
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 
-class SlaveNode(Node):
+class SlaveNode(RingNode):
     """Publishes S_0 on start, then S_{k+1} = RK4(S_k, U_k) for each U_k received."""
 
     def __init__(self) -> None:
-        super().__init__(SLAVE_NODE, start_parameter_services=False)
-        self._parameter_service = RingParameterService(self)  # a dump loads cleanly (colpitts_graph.parameter_service)
-        self._h = declare_step_size(self)
+        super().__init__(SLAVE_NODE, STATE_RECORD)
         self._state = declare_initial_state(self, SLAVE_X0, who="Slave")
         self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)
         self._step = 0
@@ -58,24 +54,24 @@ class SlaveNode(Node):
         self.create_service(Trigger, "~/start", self.on_start)
         self._msg = OscillatorState()
         self._msg.header.frame_id = "slave"
-        self._log = PublishLog(self, STATE_RECORD)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, {CONTROL_TOPIC: CONTROLLER_NODE})
 
     def _declare_oscillator_parameters(self) -> ColpittsParams:
         """Declare a, b, c, d, e (read-only) and return them, validated as a slave's (each > 0)."""
-        for name, default in zip("abcde", astuple(PAPER_PARAMS)):
-            self.declare_parameter(
-                name,
-                default,
-                ParameterDescriptor(
-                    description=f"Slave oscillator parameter {name} of eq. (1), > 0 (the paper's: {default}); the "
+        params = ColpittsParams(
+            *(
+                declare_described(
+                    self,
+                    name,
+                    default,
+                    f"Slave oscillator parameter {name} of eq. (1), > 0 (the paper's: {default}); the "
                     "controller's law keeps the nominal ones.",
-                    floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)],
-                    read_only=True,
-                ),
+                    value_range=(0.0, 1e6),
+                )
+                for name, default in zip("abcde", astuple(PAPER_PARAMS))
             )
-        params = ColpittsParams(*(self.get_parameter(name).value for name in "abcde"))
+        )
         return Conditions(slave_params=params).slave_params
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -120,11 +116,6 @@ class SlaveNode(Node):
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), math.nan, self._step, *self._state)
         self._pub.publish(self._msg)
-
-    def destroy_node(self) -> None:
-        """Close the publish log before going."""
-        self._log.close()
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
