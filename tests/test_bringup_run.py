@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -132,14 +131,32 @@ HOLDERS = {
 }
 
 
-@contextmanager
-def _slave_signalled(log: Path, layout: str, sig: signal.Signals):
-    """A long run whose slave's process got ``sig``: (launcher, node processes, when); the launcher is gone after."""
+# How the launcher tells of a slave's process that got the signal: the line awaited; what its log must say if the
+# launcher exits first; the failure if the line takes 10 s.
+NOTICED = {
+    signal.SIGKILL: ("died: killed by SIGKILL", "died: ", "a killed node was not noticed"),
+    signal.SIGSTOP: ("no heartbeat from", "no heartbeat from", "a frozen node was not noticed"),
+}
+
+
+def _signal_the_slave(
+    tmp_path: Path, layout: str, sig: signal.Signals
+) -> tuple[subprocess.Popen, dict[int, str], float, str]:
+    """Send ``sig`` to the slave's process of a long run, wait until the launcher says so (``NOTICED``), then until
+    it exits: (launcher, node processes, seconds from the signal to the line, the launcher's log)."""
+    log = tmp_path / "launcher.err"
     launcher, children = start_long_run(log, layout)
     command, _ = HOLDERS[layout]
+    said, ended, unnoticed = NOTICED[sig]
     try:
         os.kill(next(pid for pid, cmd in children.items() if command in cmd), sig)
-        yield launcher, children, time.monotonic()
+        signalled_at = time.monotonic()
+        while said not in log.read_text():
+            assert launcher.poll() is None or ended in log.read_text(), log.read_text()[-2000:]
+            assert time.monotonic() - signalled_at < 10, unnoticed
+            time.sleep(0.01)
+        noticed_after = time.monotonic() - signalled_at
+        launcher.wait(timeout=60)
     finally:
         if launcher.poll() is None:
             launcher.kill()
@@ -148,24 +165,16 @@ def _slave_signalled(log: Path, layout: str, sig: signal.Signals):
             for pid in children:
                 if alive(pid):
                     os.kill(pid, signal.SIGKILL)
+    return launcher, children, noticed_after, log.read_text()
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
-    log = tmp_path / "launcher.err"
-    name = HOLDERS[layout][1]
-    with _slave_signalled(log, layout, signal.SIGKILL) as (launcher, children, killed_at):
-        while "died: killed by SIGKILL" not in log.read_text():
-            assert launcher.poll() is None or "died: " in log.read_text(), log.read_text()[-2000:]
-            assert time.monotonic() - killed_at < 10, "a killed node was not noticed"
-            time.sleep(0.01)
-        said_after = time.monotonic() - killed_at
-        launcher.wait(timeout=60)
-    err = log.read_text()
+    launcher, children, said_after, err = _signal_the_slave(tmp_path, layout, signal.SIGKILL)
     assert launcher.returncode == 1
     # Noticed within 0.1 s (DEATH_POLL_S); the line comes after the others' clean stop (0.1-0.4 s here): 1 s on CI.
     assert said_after < 1.0
-    assert f"{name}" in err and "died: killed by SIGKILL" in err
+    assert HOLDERS[layout][1] in err and "died: killed by SIGKILL" in err
     assert "Traceback" not in err
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
     assert launcher.stdout.read() == ""  # no summary of a broken run
@@ -173,20 +182,11 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
 
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
-    log = tmp_path / "launcher.err"
-    name = HOLDERS[layout][1]
-    with _slave_signalled(log, layout, signal.SIGSTOP) as (launcher, children, stopped_at):
-        while "no heartbeat from" not in log.read_text():
-            assert launcher.poll() is None or "no heartbeat from" in log.read_text(), log.read_text()[-2000:]
-            assert time.monotonic() - stopped_at < 10, "a frozen node was not noticed"
-            time.sleep(0.02)
-        noticed_after = time.monotonic() - stopped_at
-        launcher.wait(timeout=60)
-    err = log.read_text()
+    launcher, children, noticed_after, err = _signal_the_slave(tmp_path, layout, signal.SIGSTOP)
     assert launcher.returncode == 1
     assert noticed_after < 1.0 + 0.5  # within 1 s (+ the launcher's poll and this loop's, on a loaded CI machine)
     assert "colpitts_slave" in err.split("no heartbeat from")[1].split(" for ")[0]
-    assert name in err and "frozen?" in err and "Traceback" not in err
+    assert HOLDERS[layout][1] in err and "frozen?" in err and "Traceback" not in err
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
 
 
