@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
+from colpitts_core.checks import integer
 from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import InvalidGainsError, k1_admissible, k3_admissible
@@ -252,10 +253,7 @@ class ConditionsEvaluator:
         well the run ends synchronised.
         """
         n, k_on = self.scenarios[0].n_steps, self.scenarios[0].enable_step
-        if isinstance(window_steps, bool) or not isinstance(window_steps, int) or not 1 <= window_steps <= n - k_on:
-            raise ValueError(
-                f"window_steps = {window_steps!r} must be an integer in [1, {n - k_on}], the controlled steps"
-            )
+        window_steps = integer("window_steps", window_steps, minimum=1, maximum=n - k_on)
         tss, final = self._run(gains, final_step=n - window_steps)
         return tss, np.sqrt(final / (window_steps * self.scenarios[0].dt))
 

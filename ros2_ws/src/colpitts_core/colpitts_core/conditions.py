@@ -27,7 +27,7 @@ from dataclasses import astuple, dataclass
 
 import numpy as np
 
-from colpitts_core.checks import finite_real
+from colpitts_core.checks import finite_real, integer
 from colpitts_core.model import ColpittsParams
 
 NOISE_BLOCK = 1024
@@ -43,11 +43,7 @@ class InvalidConditionsError(ValueError):
 
 def whole_number(name: str, value: object) -> int:
     """``value`` as an int if it is an integer (not a bool) >= 0, else ``InvalidConditionsError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InvalidConditionsError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
-    if value < 0:
-        raise InvalidConditionsError(f"{name} must be >= 0, got {value!r}")
-    return int(value)
+    return integer(name, value, InvalidConditionsError, minimum=0)
 
 
 def non_negative_number(name: str, value: object) -> float:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from colpitts_core.batch import ConditionsEvaluator
-from colpitts_core.checks import finite_real
+from colpitts_core.checks import finite_real, integer
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
 
@@ -101,10 +101,7 @@ def delay_margin(
     """
     if gains.b != scenario.params.b:
         raise ValueError(f"gains were checked against b = {gains.b}, the scenario has b = {scenario.params.b}")
-    if isinstance(max_delay_steps, bool) or not isinstance(max_delay_steps, int):
-        raise ValueError(f"max_delay_steps must be an integer, got {max_delay_steps!r}")
-    if not 0 <= max_delay_steps < scenario.n_steps:
-        raise ValueError(f"max_delay_steps = {max_delay_steps} must lie in [0, n_steps = {scenario.n_steps})")
+    max_delay_steps = integer("max_delay_steps", max_delay_steps, minimum=0, maximum=scenario.n_steps - 1)
     finite_real("threshold", threshold)
     if not threshold > 0.0:
         raise ValueError(f"threshold must be > 0, got {threshold!r}")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from colpitts_core.checks import finite_real
+from colpitts_core.checks import finite_real, integer
 
 
 class InvalidConfigError(ValueError):
@@ -10,12 +10,8 @@ class InvalidConfigError(ValueError):
 
 
 def check_int(name: str, value: object, *, minimum: int) -> int:
-    """``value`` if it is an integer (not a bool) >= ``minimum``, else ``InvalidConfigError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InvalidConfigError(f"{name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise InvalidConfigError(f"{name} must be >= {minimum}, got {value}")
-    return value
+    """``value`` as an int if it is an integer (not a bool) >= ``minimum``, else ``InvalidConfigError``."""
+    return integer(name, value, InvalidConfigError, minimum=minimum)
 
 
 def check_real(name: str, value: object, *, above: float | None = None, below: float | None = None) -> float:

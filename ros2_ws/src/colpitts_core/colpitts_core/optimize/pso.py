@@ -50,8 +50,8 @@ class PSOConfig:
     velocity_limit: float = 0.2
 
     def __post_init__(self) -> None:
-        check_int("population", self.population, minimum=2)
-        check_int("iterations", self.iterations, minimum=1)
+        object.__setattr__(self, "population", check_int("population", self.population, minimum=2))
+        object.__setattr__(self, "iterations", check_int("iterations", self.iterations, minimum=1))
         object.__setattr__(self, "inertia", check_real("inertia", self.inertia, above=0.0, below=1.0))
         object.__setattr__(self, "cognitive", check_real("cognitive", self.cognitive, above=0.0))
         object.__setattr__(self, "social", check_real("social", self.social, above=0.0))

@@ -81,9 +81,9 @@ class SSOConfig:
     gradient_step: float = 1e-4
 
     def __post_init__(self) -> None:
-        check_int("population", self.population, minimum=2)
-        check_int("iterations", self.iterations, minimum=1)
-        check_int("local_points", self.local_points, minimum=1)
+        object.__setattr__(self, "population", check_int("population", self.population, minimum=2))
+        object.__setattr__(self, "iterations", check_int("iterations", self.iterations, minimum=1))
+        object.__setattr__(self, "local_points", check_int("local_points", self.local_points, minimum=1))
         object.__setattr__(self, "mu", check_real("mu", self.mu, above=0.0))
         object.__setattr__(self, "alpha", check_real("alpha", self.alpha, above=0.0, below=1.0))
         object.__setattr__(self, "gamma", check_real("gamma", self.gamma, above=0.0))
