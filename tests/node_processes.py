@@ -105,3 +105,15 @@ def start_long_run(log: Path, layout: str, *extra: str) -> tuple[subprocess.Pope
         assert time.monotonic() < deadline, "the run did not start"
         time.sleep(0.1)
     return launcher, {pid: cmdline(pid) for pid in children(launcher.pid)}
+
+
+@contextmanager
+def long_run(log: Path, layout: str, *extra: str) -> Iterator[tuple[subprocess.Popen, dict[int, str]]]:
+    """``start_long_run`` for a ``with`` block; on leaving it the launcher is killed if it still runs (a failed
+    test's run must not go on)."""
+    launcher, children = start_long_run(log, layout, *extra)
+    try:
+        yield launcher, children
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from node_processes import PRIVATE_DOMAIN, alive, start_long_run
+from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run
 from rclpy.node import Node
 
 from colpitts_analysis.bag import open_bag
@@ -40,23 +40,21 @@ LAYOUTS = ("composed", "separate")
 )
 def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, layout, topic, msg_type, victim):
     log = tmp_path / "launcher.err"
-    launcher, children = start_long_run(log, layout)
-    rclpy.init()
-    intruder = Node("intruder")
-    try:
-        publisher = intruder.create_publisher(msg_type, topic, RING_QOS)
-        spoofed_at = time.monotonic()
-        while launcher.poll() is None and time.monotonic() - spoofed_at < 30:
-            message = msg_type()
-            message.step = 0
-            publisher.publish(message)  # e.g. u = 0 for step 0: wrong or not, it is not the ring's
-            time.sleep(0.01)
-        launcher.wait(timeout=60)
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-        intruder.destroy_node()
-        rclpy.shutdown()
+    with long_run(log, layout) as (launcher, children):
+        rclpy.init()
+        intruder = Node("intruder")
+        try:
+            publisher = intruder.create_publisher(msg_type, topic, RING_QOS)
+            spoofed_at = time.monotonic()
+            while launcher.poll() is None and time.monotonic() - spoofed_at < 30:
+                message = msg_type()
+                message.step = 0
+                publisher.publish(message)  # e.g. u = 0 for step 0: wrong or not, it is not the ring's
+                time.sleep(0.01)
+            launcher.wait(timeout=60)
+        finally:
+            intruder.destroy_node()
+            rclpy.shutdown()
     err = log.read_text()
     assert launcher.returncode == 1, err[-2000:]
     assert f"[{victim}]: a foreign publisher on /{topic}: node /intruder" in err
@@ -98,8 +96,7 @@ def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
     # 5 s of states: longer than the middleware may take to discover the player (up to ~3 s here).
     write_trajectory_bag(bag, simulate(Scenario(dt=1e-3, t_final=5.0), Gains(k1=0.0, k3=2.5)))
     log = tmp_path / "launcher.err"
-    launcher, children = start_long_run(log, "composed")
-    try:
+    with long_run(log, "composed") as (launcher, children):
         refused = subprocess.run(
             [sys.executable, "-m", "colpitts_analysis", "play", str(bag), "--topics", "/master/state"],
             capture_output=True,
@@ -116,9 +113,6 @@ def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
         )
         assert forced.returncode == 0, forced.stderr
         launcher.wait(timeout=60)
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
     err = log.read_text()
     assert launcher.returncode == 1 and "a foreign publisher on /master/state: node /colpitts_player" in err
     assert launcher.stdout.read() == ""

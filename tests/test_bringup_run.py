@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from node_processes import PRIVATE_DOMAIN, alive, start_long_run
+from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run
 
 from colpitts_bringup import launcher
 from colpitts_core import cli_support
@@ -204,14 +204,10 @@ def test_a_launcher_killed_with_sigkill_takes_its_nodes_along(tmp_path, layout):
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
     log = tmp_path / "launcher.err"
-    launcher, children = start_long_run(log, layout)
-    try:
+    with long_run(log, layout) as (launcher, children):
         assert len(children) == {"composed": 1, "separate": 3}[layout]
         launcher.send_signal(signal.SIGINT)
         launcher.wait(timeout=60)
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
     err = log.read_text()
     assert launcher.returncode == 130 and "colpitts_bringup: error: interrupted" in err
     assert "Traceback" not in err
