@@ -40,9 +40,8 @@ from colpitts_core.control import control_input
 from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_graph.descriptors import declare_described
-from colpitts_graph.heartbeat import Heartbeat, Status
+from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
-    PublisherGuard,
     check_finite,
     connection_gap,
     declare_min_subscribers,
@@ -96,7 +95,12 @@ class ControllerNode(RingNode):
     """U_k = control_input(M_k, S_k; k1, k3) when enabled, else 0, published on /controller/u."""
 
     def __init__(self) -> None:
-        super().__init__(CONTROLLER_NODE, CONTROL_RECORD)
+        super().__init__(
+            CONTROLLER_NODE,
+            CONTROL_RECORD,
+            output_topic=CONTROL_TOPIC,
+            inputs={MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE},
+        )
         for name in ("k1", "k2", "k3"):
             declare_described(
                 self, name, getattr(PAPER_GAINS, name), _DESCRIPTIONS[name], value_range=_RANGES[name], read_only=False
@@ -112,7 +116,6 @@ class ControllerNode(RingNode):
         self._conditions = self._declare_conditions()
         self._delay = self._conditions.delay_steps
         self._noise_block, self._noise_rows = -1, []  # the block of measurement noise in use, as builtin floats
-        self._min_subscribers = declare_min_subscribers(self, CONTROL_TOPIC)
         self._sync_min_subscribers = declare_min_subscribers(
             self, SYNC_ERROR_TOPIC, name="sync_error_min_subscribers", default=0
         )
@@ -146,8 +149,6 @@ class ControllerNode(RingNode):
         self._msg.header.frame_id = "controller"
         self._sync_msg = SyncError()
         self._sync_msg.header.frame_id = "controller"
-        self._heartbeat = Heartbeat(self, self.status)
-        PublisherGuard(self, {MASTER_STATE_TOPIC: MASTER_NODE, SLAVE_STATE_TOPIC: SLAVE_NODE})
 
     def _declare_conditions(self) -> Conditions:
         """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)

@@ -23,13 +23,11 @@ from std_srvs.srv import Trigger
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
 from colpitts_graph.descriptors import declare_described
-from colpitts_graph.heartbeat import Heartbeat, Status
+from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
-    PublisherGuard,
     check_finite,
     connection_gap,
     declare_initial_state,
-    declare_min_subscribers,
     spin_nodes,
     state_message,
 )
@@ -58,7 +56,9 @@ class MasterNode(RingNode):
     """Publishes M_0, M_1, ... on /master/state and /clock, paced and gated by the slave's progress."""
 
     def __init__(self) -> None:
-        super().__init__(MASTER_NODE, STATE_RECORD)
+        super().__init__(
+            MASTER_NODE, STATE_RECORD, output_topic=MASTER_STATE_TOPIC, inputs={SLAVE_STATE_TOPIC: SLAVE_NODE}
+        )
         self._rtf = declare_described(
             self,
             "rtf",
@@ -92,7 +92,6 @@ class MasterNode(RingNode):
             value_range=LEAD_RANGE,
         )
         self._state = declare_initial_state(self, MASTER_X0, who="Master")
-        self._min_subscribers = declare_min_subscribers(self, MASTER_STATE_TOPIC)
         if not lead_window_admissible(self._lead, self._window):  # the ranges hold, so: lead >= window
             raise ValueError(f"lead = {self._lead} must be < window = {self._window}")
         self._params = PAPER_PARAMS.as_tuple()
@@ -108,8 +107,6 @@ class MasterNode(RingNode):
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
         self._t0: float | None = None
-        self._heartbeat = Heartbeat(self, self.status)
-        PublisherGuard(self, {SLAVE_STATE_TOPIC: SLAVE_NODE})
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Start the run once the ring is connected; a clear refusal otherwise (the caller polls)."""

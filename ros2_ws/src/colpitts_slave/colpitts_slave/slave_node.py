@@ -22,13 +22,11 @@ from colpitts_core.conditions import Conditions
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0, ColpittsParams
 from colpitts_core.stepper import rk4_step
 from colpitts_graph.descriptors import declare_described
-from colpitts_graph.heartbeat import Heartbeat, Status
+from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
-    PublisherGuard,
     check_finite,
     connection_gap,
     declare_initial_state,
-    declare_min_subscribers,
     spin_nodes,
     state_message,
 )
@@ -42,9 +40,10 @@ class SlaveNode(RingNode):
     """Publishes S_0 on start, then S_{k+1} = RK4(S_k, U_k) for each U_k received."""
 
     def __init__(self) -> None:
-        super().__init__(SLAVE_NODE, STATE_RECORD)
+        super().__init__(
+            SLAVE_NODE, STATE_RECORD, output_topic=SLAVE_STATE_TOPIC, inputs={CONTROL_TOPIC: CONTROLLER_NODE}
+        )
         self._state = declare_initial_state(self, SLAVE_X0, who="Slave")
-        self._min_subscribers = declare_min_subscribers(self, SLAVE_STATE_TOPIC)
         self._step = 0
         self._started = False
         self._ignored = 0  # control inputs not for the current step (logged at most once a second)
@@ -54,8 +53,6 @@ class SlaveNode(RingNode):
         self.create_service(Trigger, "~/start", self.on_start)
         self._msg = OscillatorState()
         self._msg.header.frame_id = "slave"
-        self._heartbeat = Heartbeat(self, self.status)
-        PublisherGuard(self, {CONTROL_TOPIC: CONTROLLER_NODE})
 
     def _declare_oscillator_parameters(self) -> ColpittsParams:
         """Declare a, b, c, d, e (read-only) and return them, validated as a slave's (each > 0)."""
