@@ -162,29 +162,6 @@ def test_tune_on_the_robust_objective_states_it_and_reports_its_value(capsys, tm
     assert record["objective"] == "tss" and record["robust"] is None and record["conditions"]["delay_steps"] == 3
 
 
-@pytest.mark.parametrize(
-    ("args", "words"),
-    [
-        (["--robust-delays", "-1"], ["--robust-delays", ">= 0"]),
-        (["--robust-delays", "3..1"], ["--robust-delays", "A <= B"]),
-        (["--robust-delays", "1,1"], ["--robust-delays", "distinct"]),
-        (["--robust-delays", "0..1500"], ["--robust-delays", "< n_steps = 1500"]),
-        (["--robust-mismatch", "1"], ["--robust-mismatch", "< 1"]),
-        (["--robust-mismatch", "-0.1"], ["--robust-mismatch", ">= 0"]),
-        (["--robust-samples", "3"], ["--robust-samples", "needs --robust-mismatch"]),
-        (["--robust-mismatch", "0.05", "--robust-samples", "0"], ["--robust-samples", ">= 1"]),
-        (["--robust-objective", "worst"], ["--robust-objective", "needs a set"]),
-        (["--robust-objective", "median", "--robust-delays", "1"], ["--robust-objective", "invalid choice"]),
-        (["--robust-delays", "0,2", "--delay-steps", "1"], ["--robust-delays replaces --delay-steps"]),
-        (["--robust-mismatch", "0.05", "--mismatch", "0.01"], ["--robust-mismatch replaces"]),
-    ],
-)
-def test_tune_bad_robust_options_are_one_line_and_exit_2(capsys, args, words):
-    status, out, err = in_process(capsys, "tune", "--dt", "0.002", "--t-final", "3", *args)
-    assert status == 2 and out == ""
-    assert len(err.strip().splitlines()) == 1 and all(word in err for word in words), err
-
-
 STUDY = [*TINY, "--robust-delays", "0,2", "--robust-samples", "2", "--eval-samples", "3"]
 STUDY += ["--margin-max-delay-steps", "30"]
 
@@ -236,19 +213,40 @@ def test_robustness_writes_a_table_json_and_figures_that_agree(capsys, tmp_path)
     assert status == 0 and again == results
 
 
+# Bad options of robust tuning (``tune``) and of the study (``robustness``, whose --out is required).
 @pytest.mark.parametrize(
-    ("args", "words"),
+    ("verb", "args", "words"),
     [
-        (["--eval-samples", "0"], ["--eval-samples", ">= 1"]),
-        (["--margin-max-delay-steps", "1500"], ["--margin-max-delay-steps", "< n_steps = 1500"]),
-        (["--robust-mismatch", "2"], ["--robust-mismatch", "< 1"]),
-        (["--robust-delays", "0,5000"], ["--robust-delays", "longer than the run"]),
-        (["--population", "1"], ["--population"]),
-        (["--t-final", "0.03", "--robust-delays", "0", "--margin-max-delay-steps", "1"], ["--t-final", "delay swept"]),
+        ("tune", ["--robust-delays", "-1"], ["--robust-delays", ">= 0"]),
+        ("tune", ["--robust-delays", "3..1"], ["--robust-delays", "A <= B"]),
+        ("tune", ["--robust-delays", "1,1"], ["--robust-delays", "distinct"]),
+        ("tune", ["--robust-delays", "0..1500"], ["--robust-delays", "< n_steps = 1500"]),
+        ("tune", ["--robust-mismatch", "1"], ["--robust-mismatch", "< 1"]),
+        ("tune", ["--robust-mismatch", "-0.1"], ["--robust-mismatch", ">= 0"]),
+        ("tune", ["--robust-samples", "3"], ["--robust-samples", "needs --robust-mismatch"]),
+        ("tune", ["--robust-mismatch", "0.05", "--robust-samples", "0"], ["--robust-samples", ">= 1"]),
+        ("tune", ["--robust-objective", "worst"], ["--robust-objective", "needs a set"]),
+        ("tune", ["--robust-objective", "median", "--robust-delays", "1"], ["--robust-objective", "invalid choice"]),
+        ("tune", ["--robust-delays", "0,2", "--delay-steps", "1"], ["--robust-delays replaces --delay-steps"]),
+        ("tune", ["--robust-mismatch", "0.05", "--mismatch", "0.01"], ["--robust-mismatch replaces"]),
+        ("robustness", ["--eval-samples", "0", "--out", "x"], ["--eval-samples", ">= 1"]),
+        (
+            "robustness",
+            ["--margin-max-delay-steps", "1500", "--out", "x"],
+            ["--margin-max-delay-steps", "< n_steps = 1500"],
+        ),
+        ("robustness", ["--robust-mismatch", "2", "--out", "x"], ["--robust-mismatch", "< 1"]),
+        ("robustness", ["--robust-delays", "0,5000", "--out", "x"], ["--robust-delays", "longer than the run"]),
+        ("robustness", ["--population", "1", "--out", "x"], ["--population"]),
+        (
+            "robustness",
+            ["--t-final", "0.03", "--robust-delays", "0", "--margin-max-delay-steps", "1", "--out", "x"],
+            ["--t-final", "delay swept"],
+        ),
     ],
 )
-def test_robustness_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, words):
-    status, out, err = in_process(capsys, "robustness", "--dt", "0.002", "--t-final", "3", *args, "--out", "x")
+def test_bad_robust_and_study_options_are_one_line_and_exit_2(capsys, verb, args, words):
+    status, out, err = in_process(capsys, verb, "--dt", "0.002", "--t-final", "3", *args)
     assert status == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and all(word in err for word in words), err
 
