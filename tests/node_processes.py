@@ -33,14 +33,12 @@ def stop(process: subprocess.Popen) -> None:
 
 
 @contextmanager
-def parameter_node(
-    client: Node, command: list[str], name: str, *, timeout_s: float, output: int = subprocess.DEVNULL
-) -> Iterator[str]:
+def parameter_node(client: Node, command: list[str], name: str, *, timeout_s: float) -> Iterator[str]:
     """Run the node ``name`` as ``command`` (``start``); yields ``name`` once ``client`` sees its parameter services,
     stops it after."""
     from colpitts_graph.params import wait_for_node_parameters  # here, not at import: most users need no rclpy
 
-    process = start(command, output=output)
+    process = start(command)  # its output to /dev/null: a pipe nobody reads would block a node that logs much
     try:
         wait_for_node_parameters(client, target=name, timeout_s=timeout_s)
         yield name

@@ -49,14 +49,14 @@ CLI = [sys.executable, "-m", "colpitts_bringup.param"]
 @pytest.fixture(scope="module")
 def target(client: Node) -> Iterator[str]:
     command = [sys.executable, str(Path(__file__).with_name("param_target_node.py")), TARGET]
-    with parameter_node(client, command, TARGET, timeout_s=TIMEOUT_S, output=subprocess.PIPE) as name:
+    with parameter_node(client, command, TARGET, timeout_s=TIMEOUT_S) as name:
         yield name
 
 
 @pytest.fixture(scope="module")
 def controller(client: Node) -> Iterator[str]:
     command = [sys.executable, "-m", "backstepping_controller"]
-    with parameter_node(client, command, CONTROLLER_NODE, timeout_s=TIMEOUT_S, output=subprocess.PIPE) as name:
+    with parameter_node(client, command, CONTROLLER_NODE, timeout_s=TIMEOUT_S) as name:
         yield name
 
 
