@@ -13,27 +13,24 @@ in one call, plus NP for the initial swarm.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.optimize.bounds import Bounds
-from colpitts_core.optimize.config import check_int, check_real
-from colpitts_core.optimize.result import OptimizeResult
-from colpitts_core.optimize.tracking import Callback, Objective, Tracker
+from colpitts_core.optimize.config import check_real
+from colpitts_core.optimize.solver import PopulationConfig, PopulationSolver
+from colpitts_core.optimize.tracking import Tracker
 
 
 @dataclass(frozen=True)
-class PSOConfig:
+class PSOConfig(PopulationConfig):
     """Settings of global-best PSO, validated at construction.
 
     Parameters
     ----------
-    population : int
-        Number of particles NP (>= 2). Default 50, the paper's.
-    iterations : int
-        Number of iterations (>= 1). Default 30, the paper's.
+    population, iterations : int
+        Numbers of particles NP (>= 2) and of iterations (>= 1) (``PopulationConfig``). Defaults 50 and 30, the paper's.
     inertia : float
         Inertia weight w, in (0, 1). Default 0.7298 (Clerc's constriction written as an inertia weight).
     cognitive, social : float
@@ -42,16 +39,13 @@ class PSOConfig:
         v_max as a fraction of the box width, in (0, 1]. Default 0.2.
     """
 
-    population: int = 50
-    iterations: int = 30
     inertia: float = 0.7298
     cognitive: float = 1.49618
     social: float = 1.49618
     velocity_limit: float = 0.2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "population", check_int("population", self.population, minimum=2))
-        object.__setattr__(self, "iterations", check_int("iterations", self.iterations, minimum=1))
+        super().__post_init__()
         object.__setattr__(self, "inertia", check_real("inertia", self.inertia, above=0.0, below=1.0))
         object.__setattr__(self, "cognitive", check_real("cognitive", self.cognitive, above=0.0))
         object.__setattr__(self, "social", check_real("social", self.social, above=0.0))
@@ -63,59 +57,27 @@ class PSOConfig:
         return self.population * (1 + self.iterations)
 
 
-class ParticleSwarmSolver:
-    """One PSO run; ``solve()`` performs it. Parameters as for ``SharkSmellSolver``, with a ``PSOConfig``."""
+class ParticleSwarmSolver(PopulationSolver, config_class=PSOConfig, iteration_name="iterations"):
+    """One PSO run; ``solve()`` performs it. Parameters as for ``PopulationSolver``, with a ``PSOConfig``."""
 
-    def __init__(
-        self,
-        objective: Objective,
-        bounds: Bounds | Sequence[tuple[float, float]],
-        *,
-        config: PSOConfig,
-        rng: np.random.Generator | int | None = None,
-        callback: Callback | None = None,
-    ) -> None:
-        self.bounds = Bounds.from_pairs(bounds)
-        self.objective = objective
-        self.config = config
-        self.rng = np.random.default_rng(rng)
-        self.callback = callback
+    config: PSOConfig
 
-    def solve(self) -> OptimizeResult:
-        """Run the iterations and return the best-so-far result."""
+    def _iterations(self, track: Tracker, x: np.ndarray, f_x: np.ndarray) -> Iterator[None]:
         cfg, bounds, rng = self.config, self.bounds, self.rng
-        n, dim = cfg.population, bounds.dim
         v_max = cfg.velocity_limit * bounds.width
-        track = Tracker(self.objective, bounds)
-        x = bounds.sample(rng, n)
-        f_x = track(x)
-        velocity = np.zeros((n, dim))
+        velocity = np.zeros_like(x)
         personal, f_personal = x.copy(), f_x.copy()
-        track.end_iteration()
         for _iteration in range(cfg.iterations):
             social = personal[np.argmin(f_personal)]
-            r1 = rng.random((n, dim))
-            r2 = rng.random((n, dim))
+            r1 = rng.random(x.shape)
+            r2 = rng.random(x.shape)
             velocity = cfg.inertia * velocity + cfg.cognitive * r1 * (personal - x) + cfg.social * r2 * (social - x)
             x, velocity = bounds.move(x, np.clip(velocity, -v_max, v_max))
             f_x = track(x)
             improved = f_x < f_personal
             personal[improved], f_personal[improved] = x[improved], f_x[improved]
-            if track.end_iteration(self.callback):
-                return track.result("stopped by the callback")
-        return track.result(f"completed {cfg.iterations} iterations")
+            yield
 
 
-def particle_swarm(
-    objective: Objective,
-    bounds: Bounds | Sequence[tuple[float, float]],
-    *,
-    config: PSOConfig | None = None,
-    rng: np.random.Generator | int | None = None,
-    callback: Callback | None = None,
-) -> OptimizeResult:
-    """Minimise a vectorised ``objective`` (S, D) -> (S,) over ``bounds`` by global-best PSO.
-
-    The same ``rng`` seed gives the same result bit for bit.
-    """
-    return ParticleSwarmSolver(objective, bounds, config=config or PSOConfig(), rng=rng, callback=callback).solve()
+# particle_swarm(objective, bounds, *, config=None, rng=None, callback=None): the thin function over the solver.
+particle_swarm = ParticleSwarmSolver.minimise

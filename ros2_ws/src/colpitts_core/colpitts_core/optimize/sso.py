@@ -37,7 +37,7 @@ points of all sharks); plus NP for the initial population.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,20 +45,18 @@ import numpy as np
 from colpitts_core.optimize.bounds import Bounds
 from colpitts_core.optimize.config import InvalidConfigError, check_int, check_real
 from colpitts_core.optimize.gradient import gradient_from_probes, probe_points
-from colpitts_core.optimize.result import OptimizeResult
-from colpitts_core.optimize.tracking import Callback, Objective, Tracker
+from colpitts_core.optimize.solver import PopulationConfig, PopulationSolver
+from colpitts_core.optimize.tracking import Tracker
 
 
 @dataclass(frozen=True)
-class SSOConfig:
+class SSOConfig(PopulationConfig):
     """Settings of shark smell optimisation, validated at construction.
 
     Parameters
     ----------
-    population : int
-        Number of sharks NP (>= 2). Default 50, the paper's.
-    iterations : int
-        Number of stages M (>= 1). Default 30, the paper's.
+    population, iterations : int
+        Numbers of sharks NP (>= 2) and of stages M (>= 1) (``PopulationConfig``). Defaults 50 and 30, the paper's.
     mu : float
         Gradient constant mu of eq. (9) (> 0). Default 1.0: near the tuning minimum the TSS curvature along k3 is
         about 0.84, so a full gradient step with R1 in [0, 1) never overshoots.
@@ -72,8 +70,6 @@ class SSOConfig:
         Finite-difference step h of the gradient (> 0; the box must be wider than 2 h). Default 1e-4.
     """
 
-    population: int = 50
-    iterations: int = 30
     mu: float = 1.0
     alpha: float = 0.1
     gamma: float = 4.0
@@ -81,13 +77,19 @@ class SSOConfig:
     gradient_step: float = 1e-4
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "population", check_int("population", self.population, minimum=2))
-        object.__setattr__(self, "iterations", check_int("iterations", self.iterations, minimum=1))
+        super().__post_init__()
         object.__setattr__(self, "local_points", check_int("local_points", self.local_points, minimum=1))
         object.__setattr__(self, "mu", check_real("mu", self.mu, above=0.0))
         object.__setattr__(self, "alpha", check_real("alpha", self.alpha, above=0.0, below=1.0))
         object.__setattr__(self, "gamma", check_real("gamma", self.gamma, above=0.0))
         object.__setattr__(self, "gradient_step", check_real("gradient_step", self.gradient_step, above=0.0))
+
+    def check_bounds(self, bounds: Bounds) -> None:
+        """``InvalidConfigError`` unless ``bounds`` is wider than 2 * gradient_step (a central difference fits)."""
+        if np.any(bounds.width <= 2.0 * self.gradient_step):
+            raise InvalidConfigError(
+                f"gradient_step = {self.gradient_step!r}: the bounds must be wider than 2 * gradient_step"
+            )
 
     def evaluations(self, dim: int) -> int:
         """Evaluations of a full run in ``dim`` dimensions: NP + M NP (2 D + 1 + K)."""
@@ -104,51 +106,16 @@ def limit_velocity(raw: np.ndarray, previous: np.ndarray, *, gamma: float) -> np
     return np.where(previous == 0.0, raw, limited)
 
 
-class SharkSmellSolver:
-    """One SSO run; ``solve()`` performs it. Use ``shark_smell`` unless you need the solver object.
+class SharkSmellSolver(PopulationSolver, config_class=SSOConfig, iteration_name="stages"):
+    """One SSO run; ``solve()`` performs it. Parameters as for ``PopulationSolver``, with an ``SSOConfig``."""
 
-    Parameters
-    ----------
-    objective : callable
-        Vectorised cost, points (S, D) -> costs (S,), minimised.
-    bounds : Bounds or sequence of (lower, upper)
-        The search box; every evaluated point lies in it.
-    config : SSOConfig
-        Algorithm settings.
-    rng : numpy.random.Generator or int or None
-        The one source of randomness (an int seeds ``numpy.random.default_rng``).
-    callback : callable, optional
-        ``callback(result)`` after each stage with the intermediate ``OptimizeResult``; returning True stops the run.
-    """
+    config: SSOConfig
 
-    def __init__(
-        self,
-        objective: Objective,
-        bounds: Bounds | Sequence[tuple[float, float]],
-        *,
-        config: SSOConfig,
-        rng: np.random.Generator | int | None = None,
-        callback: Callback | None = None,
-    ) -> None:
-        self.bounds = Bounds.from_pairs(bounds)
-        if np.any(self.bounds.width <= 2.0 * config.gradient_step):
-            raise InvalidConfigError(
-                f"gradient_step = {config.gradient_step!r}: the bounds must be wider than 2 * gradient_step"
-            )
-        self.objective = objective
-        self.config = config
-        self.rng = np.random.default_rng(rng)
-        self.callback = callback
-
-    def solve(self) -> OptimizeResult:
-        """Run the M stages and return the best-so-far result."""
+    def _iterations(self, track: Tracker, x: np.ndarray, f_x: np.ndarray) -> Iterator[None]:
         cfg, bounds, rng = self.config, self.bounds, self.rng
-        n, dim, k = cfg.population, self.bounds.dim, cfg.local_points
-        track = Tracker(self.objective, bounds)
-        x = bounds.sample(rng, n)
-        f_x = track(x)
+        n, dim = x.shape
+        k = cfg.local_points
         velocity = np.zeros((n, dim))
-        track.end_iteration()
         sharks = np.arange(n)
         for _stage in range(cfg.iterations):
             probes, stencils = probe_points(x, bounds=bounds, step=cfg.gradient_step)
@@ -166,22 +133,9 @@ class SharkSmellSolver:
             best = np.argmin(f_candidates, axis=1)  # eq. (13)
             x = candidates[sharks, best]
             f_x = f_candidates[sharks, best]
-            if track.end_iteration(self.callback):
-                return track.result("stopped by the callback")
-        return track.result(f"completed {cfg.iterations} stages")
+            yield
 
 
-def shark_smell(
-    objective: Objective,
-    bounds: Bounds | Sequence[tuple[float, float]],
-    *,
-    config: SSOConfig | None = None,
-    rng: np.random.Generator | int | None = None,
-    callback: Callback | None = None,
-) -> OptimizeResult:
-    """Minimise a vectorised ``objective`` (S, D) -> (S,) over ``bounds`` by shark smell optimisation.
-
-    See ``SharkSmellSolver`` for the parameters and the module docstring for eqs. (9)-(13) and the choices made.
-    The same ``rng`` seed gives the same result bit for bit.
-    """
-    return SharkSmellSolver(objective, bounds, config=config or SSOConfig(), rng=rng, callback=callback).solve()
+# shark_smell(objective, bounds, *, config=None, rng=None, callback=None): the thin function over the solver; see
+# the module docstring for eqs. (9)-(13) and the choices made.
+shark_smell = SharkSmellSolver.minimise
