@@ -22,6 +22,7 @@
   <exec_depend>colpitts_slave</exec_depend>
   <exec_depend>backstepping_controller</exec_depend>
   <exec_depend>colpitts_foxglove</exec_depend>
+  <exec_depend>colpitts_recorder</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>
