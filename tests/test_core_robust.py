@@ -2,6 +2,7 @@
 tuning, determinism, the condition set and bad input."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -143,3 +144,9 @@ def test_bad_objectives_and_setups_are_refused():
         TuningSetup(scenario=BASE, reduce="worst")
     with pytest.raises(InvalidScenarioError, match="longer than the run"):
         TuningSetup(scenario=BASE, conditions=ConditionSet(delays=(0, 1500)))
+
+
+def test_numpy_integer_settings_are_kept_as_python_ints_so_the_record_is_json():
+    setup = TuningSetup(seed=np.int64(4), population=np.int32(4), iterations=np.uint8(1), scenario=BASE)
+    assert type(setup.seed) is int and type(setup.config.population) is int and type(setup.config.iterations) is int
+    json.dumps(result_record(setup, tune(setup)))  # np.int64 would not serialise

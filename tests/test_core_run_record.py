@@ -66,7 +66,8 @@ def test_divergence_is_named_by_its_step():
     ("changes", "message"),
     [
         ({"dt": 0.0}, "dt must be finite and > 0"),
-        ({"delay_steps": -1}, "delay_steps must be an integer >= 0"),
+        ({"delay_steps": -1}, "a run's delay_steps must be >= 0, got -1"),
+        ({"delay_steps": True}, "a run's delay_steps must be an integer, got True"),
         ({"slave": np.zeros((6, 3))}, "master and slave must be states of shape (N+1, 3)"),
         ({"gains": np.zeros((8, 2))}, "gains must have shape (8, 3)"),
         ({"control_steps": np.arange(7)}, "control_steps must have shape (8,)"),

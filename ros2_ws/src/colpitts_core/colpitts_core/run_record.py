@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from colpitts_core.checks import integer
 from colpitts_core.cost import divergence_step, tss
 
 
@@ -55,8 +56,7 @@ class RunRecord:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"a run's step dt must be finite and > 0, got {self.dt!r}")
-        if not (isinstance(self.delay_steps, int | np.integer) and self.delay_steps >= 0):
-            raise ValueError(f"a run's delay_steps must be an integer >= 0, got {self.delay_steps!r}")
+        object.__setattr__(self, "delay_steps", integer("a run's delay_steps", self.delay_steps, minimum=0))
         states = np.shape(self.master)
         if len(states) != 2 or states[0] < 1 or states[1] != 3 or np.shape(self.slave) != states:
             raise ValueError(

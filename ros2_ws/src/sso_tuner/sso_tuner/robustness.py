@@ -71,9 +71,8 @@ class StudySetup:
     def __post_init__(self) -> None:
         if self.robust.conditions is None:
             raise InvalidConfigError("the robust tuning run needs a set of conditions")
-        check_int("eval_samples", self.eval_samples, minimum=1)
-        check_int("eval_seed", self.eval_seed, minimum=0)
-        check_int("margin_max_delay_steps", self.margin_max_delay_steps, minimum=0)
+        for name, minimum in (("eval_samples", 1), ("eval_seed", 0), ("margin_max_delay_steps", 0)):
+            object.__setattr__(self, name, check_int(name, getattr(self, name), minimum=minimum))
         n_steps = self.robust.scenario.n_steps
         for name, steps in (
             ("margin_max_delay_steps", self.margin_max_delay_steps),

@@ -79,7 +79,7 @@ class TuningSetup:
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise InvalidConfigError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
-        check_int("seed", self.seed, minimum=0)
+        object.__setattr__(self, "seed", check_int("seed", self.seed, minimum=0))
         bounds = self.bounds or gain_bounds(b=self.scenario.params.b)
         if bounds.names != ("k1", "k3"):
             raise InvalidBoundsError(f"tuning bounds must be over (k1, k3), got {bounds.names}")
@@ -88,7 +88,10 @@ class TuningSetup:
         )
         object.__setattr__(self, "bounds", bounds)
         config_class, _ = ALGORITHMS[self.algorithm]
-        object.__setattr__(self, "config", config_class(population=self.population, iterations=self.iterations))
+        config = config_class(population=self.population, iterations=self.iterations)
+        object.__setattr__(self, "config", config)
+        object.__setattr__(self, "population", config.population)  # as checked: a Python int
+        object.__setattr__(self, "iterations", config.iterations)
         if self.reduce not in REDUCTIONS:
             raise InvalidConfigError(f"reduce must be one of {', '.join(REDUCTIONS)}, got {self.reduce!r}")
         if self.conditions is None:
