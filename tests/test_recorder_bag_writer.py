@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
@@ -151,8 +153,11 @@ def test_writer_refuses_to_overwrite_and_unknown_topics(tmp_path):
 def test_writer_options_are_validated():
     with pytest.raises(ValueError, match="compression"):
         WriterOptions(compression="gzip")
-    with pytest.raises(ValueError, match="chunk_size"):
+    with pytest.raises(ValueError, match=re.escape("chunk_size (bytes) must be >= 1024, got 10")):
         WriterOptions(chunk_size=10)
+    with pytest.raises(ValueError, match=re.escape("chunk_size (bytes) must be an integer, got True")):
+        WriterOptions(chunk_size=True)
+    assert type(WriterOptions(chunk_size=np.int64(4096)).chunk_size) is int
 
 
 def test_read_metadata_rejects_bad_files(tmp_path):

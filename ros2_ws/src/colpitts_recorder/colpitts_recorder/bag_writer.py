@@ -22,6 +22,7 @@ from typing import Any
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
+from colpitts_core.checks import integer
 from colpitts_recorder.message_definitions import MessageDefinition
 from colpitts_recorder.metadata import (
     SERIALIZATION_FORMAT,
@@ -60,8 +61,7 @@ class WriterOptions:
     def __post_init__(self) -> None:
         if self.compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, got {self.compression!r}")
-        if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1024:
-            raise ValueError(f"chunk_size must be an integer >= 1024 bytes, got {self.chunk_size!r}")
+        object.__setattr__(self, "chunk_size", integer("chunk_size (bytes)", self.chunk_size, minimum=1024))
 
 
 @dataclass
