@@ -66,6 +66,7 @@ def test_divergence_is_named_by_its_step():
     ("changes", "message"),
     [
         ({"dt": 0.0}, "dt must be finite and > 0"),
+        ({"dt": True}, "dt must be finite and > 0, got True"),
         ({"delay_steps": -1}, "a run's delay_steps must be >= 0, got -1"),
         ({"delay_steps": True}, "a run's delay_steps must be an integer, got True"),
         ({"slave": np.zeros((6, 3))}, "master and slave must be states of shape (N+1, 3)"),

@@ -7,12 +7,11 @@ timelines, the TSS after enabling (``cost.tss``, as the offline simulator's), wh
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.checks import integer
+from colpitts_core.checks import integer, is_finite_real
 from colpitts_core.cost import divergence_step, tss
 
 
@@ -54,8 +53,9 @@ class RunRecord:
     t: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.dt) and self.dt > 0):
+        if not (is_finite_real(self.dt) and self.dt > 0):
             raise ValueError(f"a run's step dt must be finite and > 0, got {self.dt!r}")
+        object.__setattr__(self, "dt", float(self.dt))
         object.__setattr__(self, "delay_steps", integer("a run's delay_steps", self.delay_steps, minimum=0))
         states = np.shape(self.master)
         if len(states) != 2 or states[0] < 1 or states[1] != 3 or np.shape(self.slave) != states:
