@@ -269,7 +269,7 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
         (["--duration", "1.0005", "--enable-at", "0"], "not a whole number of steps"),
         (["--enable-at", "80"], "enable_at"),
         (["--params", "/no/such/file.yaml"], "no such file"),
-        (["--slave-x0", "1,2"], "three comma-separated numbers"),
+        (["--slave-x0", "1,2"], "argument --slave-x0: needs 3 comma-separated values, got 2 in '1,2'"),
         (["--save-states", "/no/such/dir/s.npz"], "no such directory"),
         (["--save-states", "/tmp"], "--save-states: /tmp is a directory"),
         (["--record", str(Path(__file__).parent)], "exists and is not an empty directory; not overwriting"),

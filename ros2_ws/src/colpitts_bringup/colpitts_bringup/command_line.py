@@ -6,7 +6,6 @@ Everything that can be checked before a process starts is checked here or in
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import importlib.util
 from collections.abc import Sequence
@@ -14,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from colpitts_bringup.config import DISCOVERY_S, LAYOUTS, RunConfig
-from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int
+from colpitts_core.cli_support import ArgumentParser, comma_floats, finite_float, positive_int
 from colpitts_core.condition_options import add_condition_options, with_conditions
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
@@ -40,10 +39,8 @@ def recorder_available() -> bool:
 
 
 def _state(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"a state is three comma-separated numbers x,y,z, got {text!r}")
-    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+    """argparse type: an oscillator state x,y,z."""
+    return comma_floats(text, (3,))  # type: ignore[return-value]
 
 
 def parse_args(argv: Sequence[str] | None) -> CommandLine:

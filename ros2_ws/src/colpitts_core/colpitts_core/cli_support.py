@@ -38,6 +38,16 @@ def finite_float(text: str) -> float:
     return value
 
 
+def comma_floats(text: str, counts: tuple[int, ...]) -> tuple[float, ...]:
+    """Finite floats separated by commas, as many as one of ``counts`` (for argparse types of vectors)."""
+    values = tuple(finite_float(part) for part in text.split(","))
+    if len(values) not in counts:
+        raise argparse.ArgumentTypeError(
+            f"needs {' or '.join(map(str, counts))} comma-separated values, got {len(values)} in {text!r}"
+        )
+    return values
+
+
 def positive_finite(text: str) -> float:
     """argparse type: a finite float > 0."""
     value = finite_float(text)

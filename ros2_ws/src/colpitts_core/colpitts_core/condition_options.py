@@ -13,7 +13,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from colpitts_core.cli_support import ArgumentParser, UsageError, finite_float, int_at_least, non_negative_finite
+from colpitts_core.cli_support import (
+    ArgumentParser,
+    UsageError,
+    comma_floats,
+    int_at_least,
+    non_negative_finite,
+)
 from colpitts_core.conditions import Conditions, InvalidConditionsError, with_mismatch
 from colpitts_core.model import ColpittsParams
 from colpitts_core.robust import REDUCTIONS, ConditionSet
@@ -23,18 +29,9 @@ ROBUST_SAMPLES = 8
 """Mismatch samples of a robust objective when ``--robust-mismatch`` is given without ``--robust-samples``."""
 
 
-def _comma_floats(text: str, counts: tuple[int, ...]) -> tuple[float, ...]:
-    values = tuple(finite_float(part) for part in text.split(","))
-    if len(values) not in counts:
-        raise argparse.ArgumentTypeError(
-            f"needs {' or '.join(map(str, counts))} comma-separated values, got {len(values)} in {text!r}"
-        )
-    return values
-
-
 def slave_parameters(text: str) -> tuple[float, ...]:
     """argparse type: the slave's a,b,c,d,e, each finite and > 0."""
-    values = _comma_floats(text, (5,))
+    values = comma_floats(text, (5,))
     for name, value in zip("abcde", values):
         if not value > 0.0:
             raise argparse.ArgumentTypeError(f"slave parameter {name} must be > 0, got {value!r}")
@@ -43,7 +40,7 @@ def slave_parameters(text: str) -> tuple[float, ...]:
 
 def mismatch(text: str) -> tuple[float, ...]:
     """argparse type: relative deviations r of a..e, one for all or five, each finite and > -1 (parameter > 0)."""
-    values = _comma_floats(text, (1, 5))
+    values = comma_floats(text, (1, 5))
     for value in values:
         if not value > -1.0:
             raise argparse.ArgumentTypeError(f"a relative deviation must be > -1 (parameters stay > 0), got {value!r}")
