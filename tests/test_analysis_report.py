@@ -21,13 +21,13 @@ from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
 from colpitts_core.conditions import Conditions, with_mismatch
 from colpitts_core.cost import tss
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS, ColpittsParams
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
 SCENARIO = Scenario(dt=1e-3, t_final=4.0, enable_at=1.0)
-GAINS = Gains(k1=1.4077e-07, k3=2.4982)
+GAINS = PAPER_GAINS
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS
@@ -150,7 +150,7 @@ def test_two_graphs_in_different_namespaces_share_the_domain_and_each_equals_off
     }
     outputs = {namespace: launcher.communicate(timeout=180) for namespace, launcher in launchers.items()}
     scenario = Scenario(dt=0.01, t_final=6.0, enable_at=2.0)
-    expected = {"/run_a": Gains(k1=0.1, k3=3.0), "/run_b": Gains(k1=1.4077e-07, k3=2.4982)}
+    expected = {"/run_a": Gains(k1=0.1, k3=3.0), "/run_b": PAPER_GAINS}  # the controller's defaults
     for namespace, (out, err) in outputs.items():
         assert launchers[namespace].returncode == 0, err[-3000:]
         summary = json.loads(out)

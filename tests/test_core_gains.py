@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from colpitts_core.gains import Gains, InvalidGainsError, check_gains
+from colpitts_core.gains import PAPER_GAINS, Gains, InvalidGainsError, check_gains
 
 
 @pytest.mark.parametrize(("k1", "k3"), [(0.0, 0.0), (0.7999999, 10.0), (1e-7, 2.4982), (0, 3)])
@@ -12,6 +12,11 @@ def test_admissible_gains_are_accepted_as_floats(k1, k3):
     gains = Gains(k1=k1, k3=k3)
     assert (gains.k1, gains.k2, gains.k3) == (float(k1), 0.0, float(k3))
     assert all(isinstance(v, float) for v in (gains.k1, gains.k2, gains.k3))
+
+
+def test_the_paper_gains_are_table_1_experiment_2():
+    # The one place the tests write the paper's figures; every other test takes PAPER_GAINS.
+    assert (PAPER_GAINS.k1, PAPER_GAINS.k2, PAPER_GAINS.k3, PAPER_GAINS.b) == (1.4077e-07, 0.0, 2.4982, 0.8)
 
 
 @pytest.mark.parametrize(

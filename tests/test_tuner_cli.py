@@ -13,7 +13,7 @@ import pytest
 
 from colpitts_core.batch import BatchEvaluator
 from colpitts_core.conditions import Conditions
-from colpitts_core.gains import Gains
+from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.margin import delay_margin
 from colpitts_core.robust import ConditionSet, RobustObjective
 from colpitts_core.scenario import Scenario
@@ -176,7 +176,7 @@ def test_robustness_writes_a_table_json_and_figures_that_agree(capsys, tmp_path)
         assert (tmp_path / "study" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     gain_sets = results["gain_sets"]
     assert list(gain_sets) == ["paper", "nominal", "robust"]
-    assert (gain_sets["paper"]["k1"], gain_sets["paper"]["k3"]) == (1.4077e-07, 2.4982)
+    assert (gain_sets["paper"]["k1"], gain_sets["paper"]["k3"]) == (PAPER_GAINS.k1, PAPER_GAINS.k3)
     assert gain_sets["paper"]["tuning"] is None
     # The tuned gains are those of lone tune runs with the same options.
     for name, extra in (("nominal", []), ("robust", ["--robust-delays", "0,2", "--robust-mismatch", "0.05"])):
