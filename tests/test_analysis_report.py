@@ -27,12 +27,11 @@ from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
 SCENARIO = Scenario(dt=1e-3, t_final=4.0, enable_at=1.0)
-GAINS = PAPER_GAINS
 
 
 @pytest.fixture(scope="module")
 def trajectory():
-    return simulate(SCENARIO, GAINS)
+    return simulate(SCENARIO, PAPER_GAINS)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +49,7 @@ def test_run_is_the_trajectory(bag_dir, trajectory):
     np.testing.assert_array_equal(run.master, trajectory.master)
     np.testing.assert_array_equal(run.slave, trajectory.slave)
     np.testing.assert_array_equal(run.u, trajectory.u)
-    assert run.gain_changes() == [{"step": 0, "k1": GAINS.k1, "k2": 0.0, "k3": GAINS.k3}]
+    assert run.gain_changes() == [{"step": 0, "k1": PAPER_GAINS.k1, "k2": 0.0, "k3": PAPER_GAINS.k3}]
 
 
 def test_report_numbers(bag_dir, trajectory, tmp_path):
@@ -241,7 +240,7 @@ def test_a_bag_with_the_graphs_of_two_namespaces_is_refused():
 )
 def test_report_replays_a_run_under_its_recorded_conditions(tmp_path, conditions):
     scenario = dataclasses.replace(SCENARIO, conditions=conditions)
-    trajectory = simulate(scenario, GAINS)
+    trajectory = simulate(scenario, PAPER_GAINS)
     write_trajectory_bag(tmp_path / "bag", trajectory)
     run = extract_run(open_bag(tmp_path / "bag"))
     assert run.conditions == conditions and run.enable_step == SCENARIO.enable_step
