@@ -149,7 +149,7 @@ def test_a_namespaced_run_puts_every_process_its_parameters_and_the_users_in_the
     user = tmp_path / "gains.yaml"
     user.write_text(
         "backstepping_controller:\n  ros__parameters:\n    k3: 2.0\n"
-        "/colpitts_slave:\n  ros__parameters:\n    rate_hz: 500.0\n"
+        "/colpitts_slave:\n  ros__parameters:\n    use_sim_time: true\n"
         "/**:\n  ros__parameters:\n    use_sim_time: false\n"
     )
     config = RunConfig(namespace="run_a", params_file=str(user), record_dir=str(tmp_path / "bag"), layout="separate")
@@ -158,7 +158,7 @@ def test_a_namespaced_run_puts_every_process_its_parameters_and_the_users_in_the
     assert set(yaml.safe_load(ours.read_text())) == {f"/run_a/{node}" for node in RING}
     assert yaml.safe_load(theirs.read_text()) == {
         "/run_a/backstepping_controller": {"ros__parameters": {"k3": 2.0}},
-        "/run_a/colpitts_slave": {"ros__parameters": {"rate_hz": 500.0}},
+        "/run_a/colpitts_slave": {"ros__parameters": {"use_sim_time": True}},
         "/**": {"ros__parameters": {"use_sim_time": False}},
     }
     in_namespace = ("-r", "__ns:=/run_a", "-r", "/clock:=/run_a/clock")

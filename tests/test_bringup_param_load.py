@@ -15,8 +15,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from backstepping_controller.controller_node import ControllerNode
+from colpitts_bringup.config import RunConfig
 from colpitts_bringup.param import main as param_main
+from colpitts_bringup.supervisor import SupervisorNode
 from colpitts_graph.topics import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC
+from colpitts_recorder.bag_writer import BagWriter
+from colpitts_recorder.recorder_node import Recorder
 
 pytestmark = pytest.mark.ros
 
@@ -86,3 +90,54 @@ def test_a_dump_loads_back_cleanly_and_its_gains_change_together(controller, cap
     status, out, err = _param(capsys, "load", TARGET, str(path))
     assert status == 1 and err.startswith("Set parameter rate_hz failed: ")
     assert node.get_parameter("rate_hz").value == 1000.0 and node.get_parameter("k3").value == 3.0
+
+
+def test_a_dump_fed_back_as_params_is_refused_in_one_line_naming_what_the_launcher_owns(controller, capsys, tmp_path):
+    # A dump holds every parameter, the launcher's too (rate_hz, enable_step, publish_log, ...): as --params it would
+    # override them, so it is refused for exactly that, and its gains alone pass.
+    status, dump, _ = _param(capsys, "dump", TARGET)
+    assert status == 0
+    path = tmp_path / "dump.yaml"
+    path.write_text(dump)
+    with pytest.raises(ValueError) as refused:
+        RunConfig(params_file=str(path))
+    message = str(refused.value)
+    assert "\n" not in message and message.startswith(f"--params: {path} sets what the launcher owns: ")
+    for owned in ("rate_hz of /backstepping_controller (use --rate)", "enable_step of /backstepping_controller (use "):
+        assert owned in message
+    assert "publish_log of /backstepping_controller (set by the launcher)" in message
+    assert " k1 of " not in message and "use_sim_time" not in message
+    values = yaml.safe_load(dump)[TARGET]["ros__parameters"]
+    path.write_text(yaml.safe_dump({TARGET: {"ros__parameters": {k: values[k] for k in ("k1", "k2", "k3")}}}))
+    RunConfig(params_file=str(path))
+
+
+@pytest.mark.parametrize("kind", ["supervisor", "recorder"])
+def test_a_dump_of_the_supervisor_or_the_recorder_loads_back_cleanly(kind, capsys, tmp_path):
+    rclpy.init()
+    writer = BagWriter(tmp_path / "bag") if kind == "recorder" else None
+    if writer is not None:
+        writer.open()
+    node = SupervisorNode(recording=False) if writer is None else Recorder(writer)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
+    spinner.start()
+    try:
+        target = node.get_fully_qualified_name()
+        status, dump, _ = _param(capsys, "dump", target)
+        assert status == 0 and "start_type_description_service" in dump  # rclpy's own, read-only
+        path = tmp_path / "dump.yaml"
+        path.write_text(dump)
+        status, out, err = _param(capsys, "load", target, str(path))
+        assert (status, err) == (0, "")
+        assert "Set parameter start_type_description_service successful: read-only; unchanged" in out.splitlines()
+    finally:
+        stop.set()
+        spinner.join()
+        executor.shutdown()
+        node.destroy_node()
+        if writer is not None:
+            writer.close()
+        rclpy.try_shutdown()

@@ -286,7 +286,7 @@ def test_a_diverging_run_exits_1_saying_where_with_valid_json():
         (["--slave-params", "30,0.8,-20,0.08,10"], "slave parameter c must be > 0, got -20.0"),
         (["--slave-params", "30,0.8,nan,0.08,10"], "must be finite"),
         (["--mismatch", "0.1", "--slave-params", "1,1,1,1,1"], "not allowed with argument"),
-        (["--params", str(CONDITIONS_IN_PARAMS)], "give the loop's conditions as --delay-steps"),
+        (["--params", str(CONDITIONS_IN_PARAMS)], "delay_steps of backstepping_controller (use --delay-steps)"),
     ],
 )
 def test_bad_command_line_is_one_line_and_exit_2(args, message, capsys):

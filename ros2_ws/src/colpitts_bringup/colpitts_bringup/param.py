@@ -10,12 +10,12 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
+from colpitts_bringup.params_file import read_params_document
 from colpitts_core.cli_support import ArgumentParser, positive_finite, run_main
 from colpitts_graph.params import (
     ParameterRejectedError,
@@ -91,10 +91,7 @@ def _parser() -> ArgumentParser:
 def load_values(path: str, target: str) -> dict[str, object]:
     """The parameters ``path`` (a --params-file, e.g. a dump) gives the node ``target``, as ``ros2 param load``
     takes them: the ``/**`` section, then the node's own (by full or plain name); ValueError if it has none."""
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
-        raise ValueError(f"cannot read {path}: {error}") from None
+    document = read_params_document(path)
     if not isinstance(document, dict):
         raise ValueError(f"{path} is not a --params-file: no node sections")
     keys = [key for key in ("/**", target, target.rpartition("/")[2]) if key in document]

@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
+from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import (
     CLOCK_TOPIC,
     CONTROL_TOPIC,
@@ -81,7 +82,11 @@ class SupervisorNode(Node):
 
     def __init__(self, *, recording: bool, viewing: bool = False, namespace: str = "/") -> None:
         # In the graph's namespace, with its clock: the relative names resolve to this graph's topics and services.
-        super().__init__(SUPERVISOR_NODE, cli_args=["--ros-args", *namespace_arguments(namespace)])
+        # rclpy's parameter services, but a dump loads back cleanly (``colpitts_graph.parameter_service``).
+        super().__init__(
+            SUPERVISOR_NODE, cli_args=["--ros-args", *namespace_arguments(namespace)], start_parameter_services=False
+        )
+        self._parameter_service = RingParameterService(self)
         self._endpoints = expected_endpoints(recording=recording, viewing=viewing)
         self.heartbeats: dict[str, Heartbeat] = {}
         self._names = {absolute_name(name, namespace): name for name in RING_NODES}

@@ -48,6 +48,7 @@ from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
 from colpitts_graph.node_support import steady_timer
+from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.message_definitions import (
@@ -93,7 +94,9 @@ class Recorder(Node):
         use_sim_time: bool = True,
         flush_period: float = 0.25,
     ) -> None:
-        super().__init__(RECORDER_NODE)
+        # rclpy's parameter services, but a dump loads back cleanly (``colpitts_graph.parameter_service``).
+        super().__init__(RECORDER_NODE, start_parameter_services=False)
+        self._parameter_service = RingParameterService(self)
         self._writer = writer
         self._sim_time = use_sim_time
         self._sim_now_ns = 0  # the latest /clock, as a sim-time node clock would read it
