@@ -313,3 +313,38 @@ def test_a_parameter_no_node_has_in_params_is_named_and_exit_2(tmp_path, layout)
     assert named in result.stderr
     assert result.stderr.strip().splitlines()[-1].endswith("refused its parameters (its line above says why)")
     assert "Traceback" not in result.stderr
+
+
+# The launcher with its refusal of --params bypassed: the master is given rate_hz 500 after the launcher's files.
+_BYPASSED_PARAMS = """
+import sys
+import yaml
+from colpitts_bringup import launcher, node_arguments, orchestration
+
+def with_bypass(config, *, log_dir):
+    extra = log_dir / "bypass.yaml"
+    extra.write_text(yaml.safe_dump({"/colpitts_master": {"ros__parameters": {"rate_hz": 500.0}}}))
+    return (*node_arguments.write_parameter_files(config, log_dir=log_dir), extra)
+
+orchestration.write_parameter_files = with_bypass
+sys.exit(launcher.entry_point())
+"""
+
+
+def test_a_node_that_ran_with_other_parameters_than_the_summary_states_fails_the_run():
+    args = ("--rate", "100", "--duration", "1", "--enable-at", "0", "--rtf", "0", "--json")
+    result = subprocess.run(
+        [sys.executable, "-c", _BYPASSED_PARAMS, *PRIVATE_DOMAIN, *args],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert result.returncode == 1, result.stderr[-3000:]
+    line = result.stderr.strip().splitlines()[-1]
+    assert line.startswith("colpitts_bringup: error: the run is not the one its summary states: ")
+    assert "colpitts_master ran with rate_hz = 500.0, the summary states 1000.0" not in line  # the run's own rate
+    assert "colpitts_master ran with rate_hz = 500.0, the summary states 100.0" in line
+    assert "Traceback" not in result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["dt"] == 0.01

@@ -8,7 +8,8 @@ start the slave (S_0) and the master; supervise from the nodes' heartbeats
 step; notice a dead process within 0.1 s, a frozen node within
 ``FROZEN_AFTER_S``, a stalled ring within ``STALL_TIMEOUT_S``; a status line on
 a terminal); stop the ring with SIGINT (then SIGTERM, SIGKILL), the recorder
-last; read the nodes' publish logs and summarise them.
+last; read the nodes' publish logs and summarise them, and check the nodes' latched
+run parameters against the summary (``run_parameters``).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import node_specs, write_parameter_files
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, read_run
+from colpitts_bringup.run_parameters import parameter_differences, stated_parameters
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import save_states, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
@@ -251,6 +253,11 @@ class RunDriver:
             timeout_s=SERVICE_TIMEOUT_S,
             what=lambda: "no response from the enable service",
         )
+        self.spin_until(  # latched as each node started: here long since, unless a node never sent them
+            lambda: set(RING_NODES) <= set(node.run_parameters),
+            timeout_s=SERVICE_TIMEOUT_S,
+            what=lambda: f"no run_parameters from {', '.join(sorted(set(RING_NODES) - set(node.run_parameters)))}",
+        )
         if node.recorder_counts is not None:
             self.wait_for_recorder()
 
@@ -379,6 +386,9 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
     summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
     summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
     summary["enable_response"] = driver.enable_message
+    stated = stated_parameters(config, log_dir=log_dir, record=record)
+    if differences := parameter_differences(stated, node.run_parameters):
+        return LaunchResult(RUN_FAILED, summary, f"the run is not the one its summary states: {'; '.join(differences)}")
     if summary["diverged_at_step"] is not None:
         return LaunchResult(RUN_FAILED, summary, divergence_message(summary["diverged_at_step"], summary["dt"]))
     return LaunchResult(0, summary)

@@ -3,8 +3,8 @@
 It receives no message of the ring: it follows the nodes' heartbeats on
 /diagnostics (10 per second and node: liveness and progress), tells when the
 graph is connected, holds the clients of the start and enable services and
-of the recorder's ~/counts, and counts the nodes in its namespace (another
-graph's). The run's figures come from the nodes' publish logs afterwards.
+of the recorder's ~/counts, keeps the ring nodes' latched ``run_parameters``,
+and counts the nodes in its namespace (another graph's). The run's figures come from the nodes' publish logs afterwards.
 """
 
 from __future__ import annotations
@@ -14,7 +14,10 @@ from collections import Counter
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import HistoryPolicy, QoSProfile
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_graph.parameter_service import RingParameterService
@@ -32,6 +35,7 @@ from colpitts_graph.topics import (
     PARAMETER_EVENTS_TOPIC,
     RECORDER_COUNTS_SERVICE,
     RECORDER_NODE,
+    RUN_PARAMETERS_QOS,
     RUN_PARAMETERS_TOPIC,
     SLAVE_NODE,
     SLAVE_START_SERVICE,
@@ -43,6 +47,13 @@ from colpitts_graph.topics import (
 )
 
 RING_NODES = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
+# Keep-all: a reader's history is per topic, not per writer; with the writers' depth 1 it kept one node's latched
+# sample of the three.
+RUN_PARAMETERS_READER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=RUN_PARAMETERS_QOS.reliability,
+    durability=RUN_PARAMETERS_QOS.durability,
+)
 
 
 def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, tuple[set[str], set[str]]]:
@@ -93,6 +104,11 @@ class SupervisorNode(Node):
         self._diagnostics = self.create_subscription(
             DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics, DIAGNOSTICS_QOS
         )
+        # Each ring node's parameters as it started (latched): the launcher checks them against what it states.
+        self.run_parameters: dict[str, dict[str, object]] = {}
+        self.create_subscription(
+            ParameterEvent, RUN_PARAMETERS_TOPIC, self.on_run_parameters, RUN_PARAMETERS_READER_QOS
+        )
         # By full name, so that messages about them say which graph's service it is.
         service = self.resolve_service_name
         self.master_start = self.create_client(Trigger, service(MASTER_START_SERVICE))
@@ -106,6 +122,11 @@ class SupervisorNode(Node):
             name = self._names.get(status.name)
             if name is not None:
                 self.heartbeats[name] = Heartbeat(now, status.message, {kv.key: kv.value for kv in status.values})
+
+    def on_run_parameters(self, msg: ParameterEvent) -> None:
+        name = self._names.get(msg.node)
+        if name is not None:
+            self.run_parameters[name] = {p.name: parameter_value_to_python(p.value) for p in msg.new_parameters}
 
     def step_of(self, node: str) -> int:
         """The step ``node`` last reported (-1 before its first heartbeat)."""
