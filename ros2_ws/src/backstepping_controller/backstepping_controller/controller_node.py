@@ -79,15 +79,20 @@ _DESCRIPTIONS = {
 _RANGES = gain_ranges(b=PAPER_PARAMS.b, k3_max=K3_MAX)
 
 
-def enable_response(*, enable: bool, enabled: bool, next_step: int, dt: float) -> tuple[bool, str]:
-    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed.
+def enable_response(*, enable: bool, enabled_from: int | None, next_step: int, dt: float) -> tuple[bool, str]:
+    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed, the
+    controller being enabled from step ``enabled_from`` (None: disabled).
 
     Asking for the state the controller already has succeeds and changes nothing, as ROS services that set a
-    state usually answer (a script that enables twice is not failing); the message says so.
+    state usually answer (a script that enables twice is not failing); the message says so, and since when: after
+    an earlier request (someone's before the launcher's) the step it took effect at is that request's.
     """
     verb = "enabled" if enable else "disabled"
-    if enable == enabled:
-        return True, f"already {verb}; nothing changed (next step {next_step})"
+    if enable == (enabled_from is not None):
+        since = (
+            f"enabled from step {enabled_from}, t = {enabled_from * dt:.6f} s" if enable else f"next step {next_step}"
+        )
+        return True, f"already {verb}; nothing changed ({since})"
     return True, f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
 
 
@@ -200,10 +205,11 @@ class ControllerNode(RingNode):
         """Enable (data = true) or disable the controller from the next step it computes (enabling: from
         ``enable_step`` if that is later)."""
         effective = max(self._next_step, self._enable_step) if request.data else self._next_step
+        changes = request.data != (self._enabled_from is not None)
         response.success, response.message = enable_response(
-            enable=request.data, enabled=self._enabled_from is not None, next_step=effective, dt=self._h
+            enable=request.data, enabled_from=self._enabled_from, next_step=effective, dt=self._h
         )
-        if response.success:
+        if changes:
             self._enabled_from = effective if request.data else None
         self.get_logger().info(response.message)
         waiting = self._waiting_for_request()
