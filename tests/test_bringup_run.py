@@ -232,6 +232,21 @@ def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s)
     assert out == ""
 
 
+@pytest.mark.parametrize("after_s", [1.0, 3.0])  # while the launcher imports; once it runs
+def test_ctrl_c_with_json_prints_one_object_saying_interrupted(after_s):
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(after_s)
+    launcher.send_signal(signal.SIGINT)
+    out, err = launcher.communicate(timeout=60)
+    assert launcher.returncode == 130 and "Traceback" not in err
+    assert len(out.splitlines()) == 1 and json.loads(out) == {"error": "interrupted"}
+
+
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
     # k3 (x_m - x_s) overflows for x_s = -1e308: U_0 = inf.
@@ -346,5 +361,5 @@ def test_a_node_that_ran_with_other_parameters_than_the_summary_states_fails_the
     assert "colpitts_master ran with rate_hz = 500.0, the summary states 1000.0" not in line  # the run's own rate
     assert "colpitts_master ran with rate_hz = 500.0, the summary states 100.0" in line
     assert "Traceback" not in result.stderr
-    summary = json.loads(result.stdout)
-    assert summary["dt"] == 0.01
+    summary = json.loads(result.stdout)  # the summary as stated, and why it is not to be trusted
+    assert summary["dt"] == 0.01 and summary["error"] == line.removeprefix("colpitts_bringup: error: ")

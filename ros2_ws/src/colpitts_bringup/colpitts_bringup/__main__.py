@@ -2,7 +2,9 @@
 
 from colpitts_graph.interrupt import exit_on_interrupt
 
-exit_on_interrupt("colpitts_bringup")  # until the program's own handling is in place: no import traceback
+exit_on_interrupt(
+    "colpitts_bringup", json_flag=True
+)  # until the program's own handling is in place: no import traceback
 
 from colpitts_bringup.launcher import entry_point  # noqa: E402
 

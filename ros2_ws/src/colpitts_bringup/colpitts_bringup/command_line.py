@@ -13,7 +13,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from colpitts_bringup.config import DISCOVERY_S, LAYOUTS, RunConfig
-from colpitts_core.cli_support import ArgumentParser, comma_floats, finite_float, positive_int
+from colpitts_core.cli_support import (
+    ArgumentParser,
+    check_ros_domain_id,
+    check_writable,
+    comma_floats,
+    finite_float,
+    positive_int,
+)
 from colpitts_core.condition_options import add_condition_options, with_conditions
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
@@ -118,11 +125,13 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     args = parser.parse_args(argv)
+    check_ros_domain_id()
     if args.save_states is not None:
         if not Path(args.save_states).resolve().parent.is_dir():
             raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
         if Path(args.save_states).is_dir():
             raise ValueError(f"--save-states: {args.save_states} is a directory; name a file (.npz)")
+        check_writable(args.save_states, what="--save-states")
     if args.record is not None:
         if not recorder_available():
             raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
@@ -132,6 +141,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
             check_new_bag_directory(args.record)
         except BagWriterError as error:
             raise ValueError(f"--record: {error}") from None
+        check_writable(args.record, what="--record")
     if args.foxglove is None and (args.foxglove_host, args.foxglove_rate) != (None, None):
         raise ValueError("--foxglove-host and --foxglove-rate need --foxglove")
     config = RunConfig(

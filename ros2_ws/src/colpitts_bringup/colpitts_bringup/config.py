@@ -29,6 +29,8 @@ def check_namespace(text: str) -> str:
         validate_namespace(namespace)
     except NameValidationException as error:
         raise ValueError(f"--namespace: {text!r} is not a ROS namespace: {str(error).splitlines()[0]}") from None
+    if "__" in namespace:  # rclpy's check lets it pass; rcl's lexer then refuses the remap __ns:= with a traceback
+        raise ValueError(f"--namespace: {text!r} is not a ROS namespace: '__' is reserved (rcl's tokens)")
     return namespace
 
 

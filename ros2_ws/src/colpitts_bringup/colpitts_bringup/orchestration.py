@@ -18,7 +18,6 @@ import json
 import os
 import signal
 import sys
-import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -32,6 +31,7 @@ from std_srvs.srv import SetBool, Trigger
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import node_specs, write_parameter_files
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
+from colpitts_bringup.run_dir import full_disk_note, run_directory
 from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, read_run
 from colpitts_bringup.run_parameters import parameter_differences, stated_parameters
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
@@ -326,8 +326,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
     if config.priority:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
     status_line = status_line or StatusLine(sys.stdout, active=False)
-    with tempfile.TemporaryDirectory(prefix="colpitts_run_") as tmp:
-        log_dir = Path(tmp)
+    with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
@@ -357,7 +356,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
         try:
             driver.execute()
         except RunError as failure:
-            status, error = RUN_FAILED, str(failure)
+            status, error = RUN_FAILED, f"{failure}{full_disk_note(log_dir)}"
         except (DomainInUseError, ParametersRefusedError) as refusal:
             status, error = USAGE_ERROR, str(refusal)
         except KeyboardInterrupt:
@@ -380,12 +379,15 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
             record, stats = read_run(log_dir, n_steps=scenario.n_steps, dt=scenario.dt, rtf=config.rtf)
         except IncompleteLogError as incomplete:
             return LaunchResult(RUN_FAILED, error=f"the run is incomplete: {incomplete}")
-    if save_path is not None:
-        save_states(save_path, record)
     bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
     summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
     summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
     summary["enable_response"] = driver.enable_message
+    if save_path is not None:
+        try:  # checked writable before the run: the disk may have filled since
+            save_states(save_path, record)
+        except OSError as error:
+            return LaunchResult(RUN_FAILED, summary, f"--save-states: cannot write {save_path}: {error.strerror}")
     stated = stated_parameters(config, log_dir=log_dir, record=record)
     if differences := parameter_differences(stated, node.run_parameters):
         return LaunchResult(RUN_FAILED, summary, f"the run is not the one its summary states: {'; '.join(differences)}")

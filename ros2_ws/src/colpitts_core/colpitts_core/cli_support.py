@@ -9,11 +9,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 USAGE_ERROR = 2
+# Fast DDS derives its ports from the domain (7400 + 250 * id + ...): beyond 232 they pass 65535 and it refuses the
+# participant with an error of its own, after the program started its processes.
+MAX_ROS_DOMAIN_ID = 232
 
 
 class UsageError(Exception):
@@ -113,6 +118,34 @@ def new_output_directory(text: str) -> Path:
     if path.is_dir() and any(path.iterdir()):
         raise argparse.ArgumentTypeError(f"{text} is a directory that is not empty; name a new or an empty one")
     return path
+
+
+def check_ros_domain_id(environ: dict[str, str] | os._Environ = os.environ) -> None:
+    """ValueError (one line) unless ``ROS_DOMAIN_ID`` is unset, empty (domain 0) or an integer 0..232, the domains
+    Fast DDS can use: checked by every program that joins a domain before it starts anything."""
+    text = environ.get("ROS_DOMAIN_ID", "")
+    if not text.strip():
+        return
+    if not (text.strip().isdigit() and int(text) <= MAX_ROS_DOMAIN_ID):
+        raise ValueError(f"ROS_DOMAIN_ID={text!r}: Fast DDS takes an integer 0..{MAX_ROS_DOMAIN_ID}")
+
+
+def check_writable(path: str | Path, *, what: str) -> None:
+    """ValueError (one line naming ``what`` and ``path``) unless ``path`` can be written now: an existing file opens
+    for appending, else the nearest existing directory on its way (itself, if it is one) takes a new file. Checked
+    before any work, so that a run's result is not lost at its end; nothing is left behind."""
+    path = Path(path)
+    try:
+        if path.is_file():
+            path.open("ab").close()
+            return
+        directory = path if path.is_dir() else path.parent
+        while not directory.exists():
+            directory = directory.parent
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as error:
+        raise ValueError(f"{what}: cannot write {path}: {error.strerror}") from None
 
 
 def run_main(

@@ -29,10 +29,13 @@ def exit_with_parent() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def exit_on_interrupt(prog: str) -> None:
-    """Until replaced: SIGINT or SIGTERM print ``prog: interrupted`` and exit with status 130."""
+def exit_on_interrupt(prog: str, *, json_flag: bool = False) -> None:
+    """Until replaced: SIGINT or SIGTERM print ``prog: interrupted`` and exit with status 130 (``json_flag``: a
+    program whose ``--json`` promises one JSON object on stdout prints ``{"error": "interrupted"}`` there too)."""
 
     def handler(signum: int, frame: object) -> None:
+        if json_flag and "--json" in sys.argv[1:]:
+            print('{"error": "interrupted"}', flush=True)
         print(f"{prog}: interrupted", file=sys.stderr, flush=True)
         os._exit(INTERRUPTED_EXIT_STATUS)  # not SystemExit: it could land in an import's own except clauses
 
