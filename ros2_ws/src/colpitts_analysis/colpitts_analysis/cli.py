@@ -17,7 +17,7 @@ from colpitts_analysis.bag import BagError, open_bag
 from colpitts_analysis.commands import export, info, report
 from colpitts_analysis.metrics import DEFAULT_THRESHOLD
 from colpitts_analysis.text import format_export, format_info, format_play, format_recover, format_report
-from colpitts_core.cli_support import ArgumentParser, finite_float, run_main
+from colpitts_core.cli_support import ArgumentParser, check_ros_domain_id, finite_float, run_main
 from colpitts_recorder.bag_writer import BagWriterError
 from colpitts_recorder.metadata import MetadataError
 from colpitts_recorder.recover import RecoverError, recover
@@ -103,6 +103,8 @@ def _execute(options: Any) -> tuple[dict[str, Any], str]:
 def main(argv: Sequence[str] | None = None) -> int:
     def _main(argv: Sequence[str] | None) -> int:
         options = build_parser().parse_args(argv)
+        if options.verb == "play":  # the one verb that joins a ROS domain
+            check_ros_domain_id()
         data, text = _execute(options)
         print(json.dumps(data) if options.json else text)
         if data.get("not_trustworthy"):  # a report whose numbers must not be taken as the run's

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParameters
 from rclpy.node import Node
 
 from colpitts_bringup.params_file import read_params_document
-from colpitts_core.cli_support import ArgumentParser, positive_finite, run_main
+from colpitts_core.cli_support import ArgumentParser, check_ros_domain_id, positive_finite, run_main
 from colpitts_graph.params import (
     ParameterRejectedError,
     ParameterServiceError,
@@ -208,6 +208,7 @@ _VERBS = {"list": _list, "get": _get, "set": _set, "describe": _describe, "dump"
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one verb; return the exit status. Bad usage raises (``run_main`` turns it into one line and status 2)."""
     args = _parser().parse_args(argv)
+    check_ros_domain_id()
     target = absolute_node_name(args.node)
     # Parse values before touching ROS, so that bad input fails fast with status 2.
     args.values = _set_values(args.pairs) if args.verb == "set" else {}

@@ -24,7 +24,7 @@ if __name__ == "__main__":
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, spin_nodes
+from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS, help_requested, spin_nodes
 
 PROG = "colpitts_graph.container"
 
@@ -51,6 +51,9 @@ def load_node_class(spec: str) -> type[Node]:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     specs = remove_ros_args(argv)[1:]
+    if help_requested(argv):
+        print(f"usage: {PROG} MODULE:CLASS [MODULE:CLASS ...] [--ros-args ...]\n\n{__doc__.split(chr(10) * 2)[1]}")
+        return 0
     try:
         if not specs:
             raise ComponentError("name at least one component, MODULE:CLASS")

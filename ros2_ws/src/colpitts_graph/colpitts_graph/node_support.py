@@ -29,8 +29,10 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
 
+from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
@@ -221,14 +223,44 @@ def publish_run_parameters(node: Node) -> None:
     publisher.publish(event)
 
 
+HELP_OPTIONS = ("-h", "--help")
+
+
+def help_requested(argv: Sequence[str]) -> bool:
+    """Whether ``argv`` (``sys.argv``: the program, then its arguments) asks for ``--help`` outside ``--ros-args``."""
+    return any(arg in HELP_OPTIONS for arg in remove_ros_args(list(argv))[1:])
+
+
+def node_usage(prog: str, node_classes: Sequence[Callable[[], Node]]) -> str:
+    """The ``--help`` text of a node process: how to give it parameters, and what each node is."""
+    nodes = "\n".join(
+        f"  {getattr(node, '__name__', node)}: {(node.__doc__ or '').strip().splitlines()[0]}" for node in node_classes
+    )
+    return (
+        f"usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE.yaml] [-r __ns:=/NS] ...]\n\n"
+        f"ROS 2 node process; it runs until SIGINT or SIGTERM.\n{nodes}\n\n"
+        "Each parameter is declared with a description and a range: `python -m colpitts_bringup.param list|describe "
+        "NODE` while it runs; docs/node-graph.md lists them."
+    )
+
+
 def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
     """The ``main`` of a node process or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
     not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
     callback: a non-finite value, a foreign publisher), or 2 for a bad parameter (range, type, an
-    inadmissible value, one the node does not have: one line on stderr). ``batch_s``: ``Spinner.spin``'s.
+    inadmissible value, one the node does not have: one line on stderr), or a ROS_DOMAIN_ID Fast DDS cannot use.
+    ``--help`` prints ``node_usage`` and returns 0, starting nothing. ``batch_s``: ``Spinner.spin``'s.
     """
+    if help_requested(sys.argv if args is None else args):
+        print(node_usage(program_name(), node_classes))
+        return 0
+    try:
+        check_ros_domain_id()
+    except ValueError as error:
+        print(f"{program_name()}: error: {error}", file=sys.stderr)
+        return BAD_PARAMETER_EXIT_STATUS
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
     # spin loop polls ends the nodes between two messages instead.
     stop_requested = []

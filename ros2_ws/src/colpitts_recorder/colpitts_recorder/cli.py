@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from rclpy.utilities import remove_ros_args
 
-from colpitts_core.cli_support import ArgumentParser, finite_float, positive_int, run_main
+from colpitts_core.cli_support import ArgumentParser, check_ros_domain_id, finite_float, positive_int, run_main
 from colpitts_recorder.bag_writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagWriterError, WriterOptions
 from colpitts_recorder.message_definitions import DefinitionNotFoundError
 from colpitts_recorder.recorder_node import record
@@ -58,6 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     def _main(argv: Sequence[str] | None) -> int:
         raw = list(sys.argv[1:] if argv is None else argv)
         options = build_parser().parse_args(remove_ros_args(raw))
+        check_ros_domain_id()
         if options.batch_period < 0:
             raise ValueError(f"--batch-period must be >= 0, got {options.batch_period}")
         for name in ("flush_period", "drain_quiet", "drain_limit"):

@@ -23,6 +23,7 @@ from colpitts_core.batch import BatchEvaluator, evaluate_tss
 from colpitts_core.cli_support import (
     ArgumentParser,
     UsageError,
+    check_ros_domain_id,
     finite_float,
     int_at_least,
     new_output_directory,
@@ -205,6 +206,8 @@ def margin_command(args) -> int:
 def tune_command(args) -> int:
     setup = setup_from(args, algorithm=args.algorithm, scenario=with_conditions(scenario_from(args), args), robust=True)
     target = checked_target(args.target) if args.push else None
+    if target is not None:  # before the tuning, not when it pushes
+        check_ros_domain_id()
     result = tune(setup)
     record = result_record(setup, result)
     failure = None

@@ -17,8 +17,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_core.scenario import Scenario
 from colpitts_graph.descriptors import declare_described
+from colpitts_graph.node_support import help_requested
 from colpitts_graph.params import ParameterServiceError, absolute_node_name
 from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
@@ -90,7 +92,24 @@ class TunerNode(Node):
         return 0
 
 
+def usage() -> str:
+    """The ``--help`` text: the node's parameters, each with its default."""
+    lines = [f"  {name} (default {default!r}): {description}" for name, (default, description, _) in PARAMETERS.items()]
+    return (
+        f"usage: {NODE_NAME} [--ros-args -p NAME:=VALUE ...]\n\n{__doc__.splitlines()[0]}\n\nparameters:\n"
+        + "\n".join(lines)
+    )
+
+
 def main(args: list[str] | None = None) -> int:
+    if help_requested(sys.argv if args is None else args):  # before a 50-s tune starts
+        print(usage())
+        return 0
+    try:
+        check_ros_domain_id()
+    except ValueError as error:
+        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
+        return BAD_PARAMETER
     rclpy.init(args=args)
     try:
         node = TunerNode()
