@@ -46,3 +46,21 @@ def test_simulated_tss_converges_to_the_closed_form_at_first_order():
 def test_unstable_error_dynamics_are_refused():
     with pytest.raises(ValueError, match="not asymptotically stable"):
         tss_closed_form(E0, Gains(k1=0.0, k3=1.0), ColpittsParams(d=-1.0), 10.0)
+
+
+def test_the_closed_form_is_never_negative_where_the_lyapunov_difference_cancels():
+    # P - exp(A^T T) P exp(A T) at T = 2e-16 s: two O(|P|) matrices whose difference is about T I; the Lyapunov
+    # form gave -7.8e-13 here. The Gramian by doubling gives T |e0|^2 to first order.
+    e0 = np.array([101.51793401602333, 69.38978213156112, 101.83032819076297])
+    gains, duration = Gains(k1=0.47542109900784735, k3=0.002859454905352195), 1.9925973477153033e-16
+    assert tss_closed_form(e0, gains, PAPER_PARAMS, duration) == pytest.approx(duration * (e0 @ e0), rel=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        gains = Gains(k1=rng.uniform(0.0, 0.8), k3=10 ** rng.uniform(-6, 6))
+        e0, duration = rng.normal(size=3) * 10 ** rng.uniform(-3, 3), 10 ** rng.uniform(-16, 2)
+        assert tss_closed_form(e0, gains, PAPER_PARAMS, duration) >= 0.0
+
+
+def test_error_dynamics_too_stiff_for_double_precision_are_refused():
+    with pytest.raises(ValueError, match="too stiff for a closed form in floating point"):
+        tss_closed_form(E0, Gains(k1=0.0, k3=1e300), PAPER_PARAMS, 70.0)

@@ -263,3 +263,18 @@ def test_robustness_refuses_a_file_or_a_non_empty_directory_before_any_work(caps
     assert taken.read_text() == "not a directory" and os.listdir(tmp_path / "full") == ["table.md"]
     status, _, err = in_process(capsys, "robustness", *TINY)
     assert status == 2 and "--out" in err and "required" in err
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["tune", "--out", "/sys/tune.json"],
+        ["experiments", "--runs", "1", "--out", "/sys/experiments"],
+        ["robustness", "--out", "/sys/study"],
+    ],
+)
+def test_an_unwritable_out_is_one_line_and_exit_2_before_any_work(capsys, args):
+    # /sys takes no new file, even for root: the result of the work would have been lost at its end.
+    status, out, err = in_process(capsys, args[0], "--iterations", "1", "--population", "2", *args[1:])
+    assert status == 2 and out == ""
+    assert err == f"sso_tuner: error: --out: cannot write {args[-1]}: Permission denied\n"

@@ -171,3 +171,22 @@ def test_bad_margin_options_are_one_line_and_exit_2(capsys):
     for args, word in [(["--max-delay-steps", "1000"], "--max-delay-steps"), (["--threshold", "0"], "--threshold")]:
         status, out, err = in_process(capsys, "margin", "--k1", "0", "--k3", "2.5", "--t-final", "1", *args)
         assert status == 2 and out == "" and len(err.strip().splitlines()) == 1 and word in err, err
+
+
+def test_evaluate_at_a_gain_too_stiff_for_the_closed_form_is_one_json_object_and_one_line(capsys):
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0", "--k3", "1e300", "--t-final", "1", "--json")
+    assert status == 1 and err == "sso_tuner: error: diverged at step 1 (t = 0.001000 s)\n"
+    result = json.loads(out, parse_constant=lambda token: pytest.fail(f"not JSON: {token}"))
+    assert result["tss"] is None and result["tss_closed_form"] is None
+    assert "too stiff for a closed form in floating point" in result["closed_form_note"]
+
+
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_margin_of_a_diverging_gain_exits_1_in_one_line(capsys, json_flag):
+    args = ["--k1", "0", "--k3", "1e300", "--dt", "0.005", "--t-final", "2", "--max-delay-steps", "4", *json_flag]
+    status, out, err = in_process(capsys, "margin", *args)
+    assert status == 1 and err == "sso_tuner: error: no delay margin: the loop diverges even without delay\n"
+    if json_flag:
+        assert json.loads(out)["final_rms_without_delay"] is None
+    else:
+        assert out == ""

@@ -24,6 +24,7 @@ from colpitts_core.cli_support import (
     ArgumentParser,
     UsageError,
     check_ros_domain_id,
+    check_writable,
     finite_float,
     int_at_least,
     new_output_directory,
@@ -149,7 +150,10 @@ def evaluate(args) -> int:
     if scenario.enable_step == 0 and scenario.conditions.is_ideal:
         # Controlled from t = 0 in the ideal loop: the error starts at the initial-condition difference and is linear.
         e0 = np.subtract(scenario.master_x0, scenario.slave_x0)
-        result["tss_closed_form"] = tss_closed_form(e0, gains, scenario.params, scenario.t_final)
+        try:
+            result["tss_closed_form"] = tss_closed_form(e0, gains, scenario.params, scenario.t_final)
+        except ValueError as no_closed_form:  # unstable, or too stiff for double precision: null, and why
+            result["tss_closed_form"], result["closed_form_note"] = None, str(no_closed_form)
     if args.json:
         print(json.dumps(result, allow_nan=False))
     if diverged is not None:
@@ -161,8 +165,10 @@ def evaluate(args) -> int:
             f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)"
         )
         print(conditions_text(conditions_record(scenario.conditions, dt=scenario.dt)))
-        if "tss_closed_form" in result:
+        if result.get("tss_closed_form") is not None:
             print(f"continuous-time closed form: {result['tss_closed_form']:.10g}")
+        elif "closed_form_note" in result:
+            print(f"continuous-time closed form: none ({result['closed_form_note']})")
     return 0
 
 
@@ -184,8 +190,13 @@ def margin_command(args) -> int:
         "final_rms_without_delay": float(margin.final_rms[0]) if math.isfinite(margin.final_rms[0]) else None,
         **gains_and_scenario(gains, scenario),
     }
+    diverges = not math.isfinite(margin.final_rms[0])
     if args.json:
         print(json.dumps(result, allow_nan=False))
+    if diverges:
+        print(f"{PROG}: error: no delay margin: the loop diverges even without delay", file=sys.stderr)
+        return 1
+    if args.json:
         return 0
     if margin.delay_steps is None:
         print(
@@ -386,6 +397,8 @@ def build_parser() -> ArgumentParser:
 
 def _main(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    if getattr(args, "out", None) is not None:  # before the work, not after it (its result would be lost)
+        check_writable(args.out, what="--out")
     return args.handler(args)
 
 
