@@ -133,3 +133,19 @@ def test_the_launcher_on_a_full_temporary_disk_is_exit_1_in_one_line_and_json(tm
     )
     assert json.loads(out)["error"].startswith(f"{tmp_path}: too little space")
     assert not list(Path(tmp_path).iterdir())
+
+
+def test_a_node_that_died_on_a_full_log_disk_is_said_to_have(tmp_path, monkeypatch):
+    assert run_dir.full_disk_note(tmp_path) == ""  # this disk has room
+    monkeypatch.setattr(run_dir, "free_bytes", lambda path: 0)
+    note = run_dir.full_disk_note(tmp_path)
+    assert note == f"; the run's logs are on a full disk: {tmp_path}: too little space (0.0 KiB free on its disk)"
+
+
+def test_param_load_reads_a_params_file_within_the_limit(tmp_path, capsys):
+    from colpitts_bringup import param
+
+    big = tmp_path / "big.yaml"
+    big.write_text("#" * (2 << 20))
+    assert cli_support.run_main(param.main, ["load", "x", str(big)], prog=param.PROG) == 2
+    assert capsys.readouterr().err == f"{param.PROG}: error: {big} is larger than 1024 KiB: not a --params-file\n"
