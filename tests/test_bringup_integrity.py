@@ -81,7 +81,7 @@ def test_a_second_graph_on_the_domain_is_refused_and_the_first_runs_on(tmp_path)
         assert "Traceback" not in second.stderr
         # Its nodes, if they came up before the other graph was discovered, said so at most once a second.
         assert sum("ignored control input" in line for line in lines) <= 5
-        assert second.stdout == ""
+        assert json.loads(second.stdout) == {"error": lines[-1].removeprefix("colpitts_bringup: error: ")}
         time.sleep(1.0)
         assert first.poll() is None, first_log.read_text()[-2000:]  # undisturbed: still running
         assert "no heartbeat" not in first_log.read_text() and "ignored control input" not in first_log.read_text()
