@@ -214,11 +214,10 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
 
 
-@pytest.mark.parametrize("layout", LAYOUTS)
-@pytest.mark.parametrize("after_s", [0.2, 1.2])  # while the launcher imports; while the nodes start and import
-def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s):
+def _interrupted_after(after_s: float, *args: str) -> tuple[subprocess.Popen, str, str]:
+    """A 60-s run with ``args``, sent SIGINT ``after_s`` after it was started: the process, its stdout and stderr."""
     launcher = subprocess.Popen(
-        [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", "--layout", layout],
+        [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -226,6 +225,13 @@ def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s)
     time.sleep(after_s)
     launcher.send_signal(signal.SIGINT)
     out, err = launcher.communicate(timeout=60)
+    return launcher, out, err
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize("after_s", [0.2, 1.2])  # while the launcher imports; while the nodes start and import
+def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s):
+    launcher, out, err = _interrupted_after(after_s, "--layout", layout)
     assert launcher.returncode == 130
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1] in ("colpitts_bringup: interrupted", "colpitts_bringup: error: interrupted")
@@ -234,15 +240,7 @@ def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(layout, after_s)
 
 @pytest.mark.parametrize("after_s", [1.0, 3.0])  # while the launcher imports; once it runs
 def test_ctrl_c_with_json_prints_one_object_saying_interrupted(after_s):
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", "--json"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(after_s)
-    launcher.send_signal(signal.SIGINT)
-    out, err = launcher.communicate(timeout=60)
+    launcher, out, err = _interrupted_after(after_s, "--json")
     assert launcher.returncode == 130 and "Traceback" not in err
     assert len(out.splitlines()) == 1 and json.loads(out) == {"error": "interrupted"}
 

@@ -244,6 +244,20 @@ def node_usage(prog: str, node_classes: Sequence[Callable[[], Node]]) -> str:
     )
 
 
+def before_ros(args: list[str] | None, *, prog: str, usage: Callable[[], str]) -> int | None:
+    """What a node process does before it joins ROS: the exit status if it must not (``--help``: ``usage()``
+    printed, 0; a ROS_DOMAIN_ID Fast DDS cannot use: one line, 2), else None. ``args``: rclpy's (None: sys.argv)."""
+    if help_requested(sys.argv if args is None else args):
+        print(usage())
+        return 0
+    try:
+        check_ros_domain_id()
+    except ValueError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return BAD_PARAMETER_EXIT_STATUS
+    return None
+
+
 def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | None, *, batch_s: float = 0.0) -> int:
     """The ``main`` of a node process or of a node container: init, construct, spin until SIGINT/SIGTERM or a fault.
 
@@ -253,14 +267,9 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
     inadmissible value, one the node does not have: one line on stderr), or a ROS_DOMAIN_ID Fast DDS cannot use.
     ``--help`` prints ``node_usage`` and returns 0, starting nothing. ``batch_s``: ``Spinner.spin``'s.
     """
-    if help_requested(sys.argv if args is None else args):
-        print(node_usage(program_name(), node_classes))
-        return 0
-    try:
-        check_ros_domain_id()
-    except ValueError as error:
-        print(f"{program_name()}: error: {error}", file=sys.stderr)
-        return BAD_PARAMETER_EXIT_STATUS
+    done = before_ros(args, prog=program_name(), usage=lambda: node_usage(program_name(), node_classes))
+    if done is not None:
+        return done
     # rclpy's own SIGINT handler would raise KeyboardInterrupt anywhere, even inside a take; a flag the
     # spin loop polls ends the nodes between two messages instead.
     stop_requested = []

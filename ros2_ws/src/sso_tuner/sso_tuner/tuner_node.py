@@ -17,10 +17,9 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_core.scenario import Scenario
 from colpitts_graph.descriptors import declare_described
-from colpitts_graph.node_support import help_requested
+from colpitts_graph.node_support import before_ros
 from colpitts_graph.params import ParameterServiceError, absolute_node_name
 from sso_tuner.push import DEFAULT_TARGET, push_gains
 from sso_tuner.tuning import ALGORITHMS, TuningSetup, result_record, tune
@@ -102,14 +101,9 @@ def usage() -> str:
 
 
 def main(args: list[str] | None = None) -> int:
-    if help_requested(sys.argv if args is None else args):  # before a 50-s tune starts
-        print(usage())
-        return 0
-    try:
-        check_ros_domain_id()
-    except ValueError as error:
-        print(f"{NODE_NAME}: error: {error}", file=sys.stderr)
-        return BAD_PARAMETER
+    done = before_ros(args, prog=NODE_NAME, usage=usage)  # --help: before a 50-s tune starts
+    if done is not None:
+        return done
     rclpy.init(args=args)
     try:
         node = TunerNode()
