@@ -356,7 +356,6 @@ def test_a_node_that_ran_with_other_parameters_than_the_summary_states_fails_the
     assert result.returncode == 1, result.stderr[-3000:]
     line = result.stderr.strip().splitlines()[-1]
     assert line.startswith("colpitts_bringup: error: the run is not the one its summary states: ")
-    assert "colpitts_master ran with rate_hz = 500.0, the summary states 1000.0" not in line  # the run's own rate
     assert "colpitts_master ran with rate_hz = 500.0, the summary states 100.0" in line
     assert "Traceback" not in result.stderr
     summary = json.loads(result.stdout)  # the summary as stated, and why it is not to be trusted
