@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from colpitts_core.cli_support import run_main
+
 SOURCES = Path(__file__).parents[1] / "ros2_ws/src"
 
 
@@ -60,3 +62,28 @@ def test_help_prints_a_usage_and_exits_0_starting_nothing(target, option, monkey
     out = capsys.readouterr().out
     assert status == 0 and out.startswith("usage: ")
     assert not rclpy.ok()
+
+
+@pytest.mark.parametrize(
+    ("target", "argv"),
+    [
+        ("colpitts_bringup.param:main", ["get", "backstepping_controller", "k3"]),
+        ("colpitts_recorder.cli:main", ["BAG_DIR"]),
+        ("colpitts_analysis.cli:main", ["play", "BAG_DIR"]),
+        ("sso_tuner.cli:main", ["tune", "--push", "--iterations", "1", "--population", "2"]),
+        ("colpitts_master.master_node:main", None),
+        ("sso_tuner.tuner_node:main", None),
+    ],
+)
+def test_a_domain_fast_dds_cannot_use_is_one_line_before_ros(target, argv, monkeypatch, capsys, tmp_path):
+    import rclpy
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "233")
+    monkeypatch.setattr(sys, "argv", [target, *(argv or [])])
+    module, _, function = target.partition(":")
+    main = getattr(importlib.import_module(module), function)
+    args = None if argv is None else [str(tmp_path / a) if a == "BAG_DIR" else a for a in argv]
+    assert run_main(main, args, prog=module) == 2  # param's main raises, as its __main__ wraps it so
+    err = capsys.readouterr().err
+    assert err.endswith("error: ROS_DOMAIN_ID='233': Fast DDS takes an integer 0..232\n") and len(err.splitlines()) == 1
+    assert not rclpy.ok() and not (tmp_path / "BAG_DIR").exists()
