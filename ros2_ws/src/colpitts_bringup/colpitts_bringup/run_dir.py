@@ -62,9 +62,11 @@ def remove_stale_run_dirs(parent: Path) -> list[Path]:
     removed = []
     for path in parent.glob(f"{RUN_DIR_PREFIX}*"):
         match = _RUN_DIR_NAME.match(path.name)
-        if match is None or not path.is_dir() or path.stat().st_uid != os.getuid():
+        try:  # another launcher may be removing it at the same moment
+            ours = path.is_dir() and path.stat().st_uid == os.getuid()
+        except OSError:
             continue
-        if not _launcher_alive(int(match.group(1))):
+        if match is not None and ours and not _launcher_alive(int(match.group(1))):
             shutil.rmtree(path, ignore_errors=True)
             removed.append(path)
     return removed
