@@ -169,3 +169,57 @@ def test_read_metadata_rejects_bad_files(tmp_path):
     (tmp_path / "metadata.yaml").write_text(": [")
     with pytest.raises(MetadataError, match="not valid YAML"):
         read_metadata(tmp_path)
+
+
+def _file_summaries(bag: Path) -> dict[str, object]:
+    summaries = {}
+    for path in sorted(bag.glob("*.mcap")):
+        with open(path, "rb") as stream:
+            reader = make_reader(stream)
+            summaries[path.name] = (reader.get_summary(), list(reader.iter_metadata()))
+    return summaries
+
+
+@pytest.mark.parametrize(
+    "split, files",
+    [({"max_bag_size": 12_000}, None), ({"max_bag_duration_ns": 500 * 10**6}, 6)],  # 3 s of log time
+)
+def test_a_split_bag_is_named_and_listed_as_rosbag2_writes_it_and_read_whole(tmp_path, split, files):
+    bag = tmp_path / "run"
+    _write(bag, 3000, chunk_size=4096, **split)
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    names = [f"run_{i}.mcap" for i in range(len(info["relative_file_paths"]))]
+    assert info["relative_file_paths"] == names and sorted(p.name for p in bag.glob("*.mcap")) == sorted(names)
+    assert len(names) == files if files else len(names) > 3
+    assert [f["path"] for f in info["files"]] == names
+    assert sum(f["message_count"] for f in info["files"]) == info["message_count"] == 6000
+    assert info["starting_time"] == info["files"][0]["starting_time"] == {"nanoseconds_since_epoch": 10**9}
+    last = info["files"][-1]
+    assert last["starting_time"]["nanoseconds_since_epoch"] + last["duration"]["nanoseconds"] == 10**9 + 2999 * 10**6
+    summaries = _file_summaries(bag)
+    for entry in info["files"]:
+        summary, records = summaries[entry["path"]]
+        # Each file is a finished MCAP with every topic and its own rosbag2 metadata record.
+        assert sorted(c.topic for c in summary.channels.values()) == ["/master/state", "/slave/state", "/unused"]
+        assert summary.statistics.message_count == entry["message_count"]
+        assert summary.statistics.message_start_time == entry["starting_time"]["nanoseconds_since_epoch"]
+        assert [r.name for r in records] == ["rosbag2"]
+        if "max_bag_size" in split:  # split before the message that finds the file full: its data a chunk over
+            (index,) = summary.metadata_indexes  # the data ends with the rosbag2 record, the summary follows
+            assert split["max_bag_size"] <= index.offset < split["max_bag_size"] + 4096 or entry is info["files"][-1]
+        else:
+            assert entry["duration"]["nanoseconds"] <= split["max_bag_duration_ns"]
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections if c.msgcount}
+        steps = [
+            reader.deserialize(raw, c.msgtype).step for c, _, raw in reader.messages() if c.topic == "/slave/state"
+        ]
+    assert counts == {"/master/state": 3000, "/slave/state": 3000}
+    assert steps == list(range(3000))
+
+
+def test_split_options_are_validated():
+    with pytest.raises(ValueError, match=re.escape("max_bag_size (bytes) must be >= 0, got -1")):
+        WriterOptions(max_bag_size=-1)
+    with pytest.raises(ValueError, match="max_bag_duration_ns must be an integer"):
+        WriterOptions(max_bag_duration_ns=0.5)

@@ -1,4 +1,5 @@
-"""A rosbag2-layout MCAP bag writer: ``DIR/metadata.yaml`` and ``DIR/DIR_0.mcap``, over foxglove's mcap Writer.
+"""A rosbag2-layout MCAP bag writer: ``DIR/metadata.yaml`` and ``DIR/DIR_0.mcap`` (``DIR_1.mcap``, ... when it
+splits), over foxglove's mcap Writer.
 
 What it writes, matching rosbag2_storage_mcap (Jazzy): header profile
 ``ros2``; one ``ros2msg`` schema per type with the full definition text; one
@@ -10,15 +11,28 @@ message indexes). Chunks are compressed (zstd by default, like rosbag2's
 ``zstd_fast`` preset; ``none`` is rosbag2's plain default) and kept small,
 and ``flush`` seals the open chunk and syncs the file, so a killed recorder
 loses at most the chunk in progress (see ``colpitts_recorder.recover``).
+
+Splitting, as rosbag2's ``SequentialWriter`` does: before a message is
+written, the storage file is closed and the next one opened when the file
+has reached ``max_bag_size`` bytes or the message's log time is more than
+``max_bag_duration_ns`` after the file's first; every file is a finished
+MCAP with every topic's schema and channel, and ``metadata.yaml`` lists them
+in ``relative_file_paths`` and ``files``. A file's size grows as chunks are
+sealed, so a file exceeds ``max_bag_size`` by at most a chunk and its summary.
+
+Times are checked before anything is written: a log or publish time outside
+MCAP's uint64 nanoseconds is refused, so a bad time can never leave the file
+unfinishable. ``close`` writes ``metadata.yaml`` even if finishing the
+``.mcap`` failed.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, BinaryIO
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
@@ -37,6 +51,7 @@ PROFILE = "ros2"
 LIBRARY = f"colpitts_recorder 0.1.0; {LIBRARY_IDENTIFIER}"
 # 64 KiB of uncompressed records: ~600 state messages, well under a second of a 1 kHz run.
 DEFAULT_CHUNK_SIZE = 64 * 1024
+_UINT64 = 2**64
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
 
@@ -53,30 +68,62 @@ def check_new_bag_directory(bag_dir: str | Path) -> None:
 
 @dataclass(frozen=True)
 class WriterOptions:
-    """Storage options of a bag: chunk compression and the chunk size in bytes (uncompressed)."""
+    """Storage options of a bag: chunk compression, the chunk size in bytes (uncompressed), and when to split it
+    into the next storage file (``max_bag_size`` bytes, ``max_bag_duration_ns`` of log time; 0: never)."""
 
     compression: str = "zstd"
     chunk_size: int = DEFAULT_CHUNK_SIZE
+    max_bag_size: int = 0
+    max_bag_duration_ns: int = 0
 
     def __post_init__(self) -> None:
         if self.compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, got {self.compression!r}")
         object.__setattr__(self, "chunk_size", integer("chunk_size (bytes)", self.chunk_size, minimum=1024))
+        object.__setattr__(self, "max_bag_size", integer("max_bag_size (bytes)", self.max_bag_size, minimum=0))
+        object.__setattr__(
+            self, "max_bag_duration_ns", integer("max_bag_duration_ns", self.max_bag_duration_ns, minimum=0)
+        )
 
 
 @dataclass
 class _Topic:
     name: str
-    type: str
-    channel_id: int
+    definition: MessageDefinition
     offered_qos_profiles: list[dict[str, Any]]
-    type_hash: str
     count: int = 0
 
 
-def mcap_file_name(bag_dir: Path) -> str:
-    """rosbag2's name of the first storage file of a bag: ``<dir name>_0.mcap``."""
-    return f"{Path(bag_dir).name}_0.mcap"
+@dataclass
+class _StorageFile:
+    """One ``.mcap`` of the bag being written: its writer, its channel ids and what it holds."""
+
+    path: Path
+    stream: BinaryIO
+    writer: Writer
+    channels: dict[str, int] = field(default_factory=dict)  # topic -> channel id in this file
+    schemas: dict[str, int] = field(default_factory=dict)  # type -> schema id in this file
+    start_ns: int | None = None
+    end_ns: int = 0
+    count: int = 0
+
+    def entry(self) -> dict[str, Any]:
+        """Its element of ``files`` in ``metadata.yaml``."""
+        start = self.start_ns or 0
+        duration = self.end_ns - start if self.count else 0
+        return file_entry(self.path.name, starting_time_ns=start, duration_ns=duration, message_count=self.count)
+
+
+def mcap_file_name(bag_dir: Path, index: int = 0) -> str:
+    """rosbag2's name of a bag's storage file number ``index``: ``<dir name>_<index>.mcap``."""
+    return f"{Path(bag_dir).name}_{index}.mcap"
+
+
+def _time_ns(what: str, value: int) -> int:
+    """``value`` as an MCAP time (uint64 ns), else BagWriterError naming ``what``."""
+    if type(value) is int and 0 <= value < _UINT64:  # the common case, at a third of the general check's cost
+        return value
+    return integer(what, value, BagWriterError, minimum=0, maximum=_UINT64 - 1)
 
 
 class BagWriter:
@@ -87,9 +134,9 @@ class BagWriter:
     bag_dir : Path
         The bag directory; it must not exist or be empty.
     options : WriterOptions
-        Compression and chunk size.
+        Compression, chunk size, splitting.
     custom_data : dict of str to str
-        Copied to ``custom_data`` in ``metadata.yaml``.
+        Copied to ``custom_data`` in ``metadata.yaml``; ``custom_data`` may be added to until the bag is closed.
     """
 
     def __init__(
@@ -98,13 +145,10 @@ class BagWriter:
         self.bag_dir = Path(bag_dir)
         self.options = options or WriterOptions()
         self.custom_data = dict(custom_data or {})
-        self.path = self.bag_dir / mcap_file_name(self.bag_dir)
         self._topics: dict[str, _Topic] = {}
-        self._schemas: dict[str, int] = {}
-        self._start_ns: int | None = None
-        self._end_ns = 0
-        self._file: Any = None
-        self._writer: Writer | None = None
+        self._closed: list[dict[str, Any]] = []  # the ``files`` entries of the storage files finished so far
+        self._file: _StorageFile | None = None
+        self.path = self.bag_dir / mcap_file_name(self.bag_dir)  # the storage file being written (or the last)
         self.metadata: BagMetadata | None = None
 
     def __enter__(self) -> BagWriter:
@@ -117,14 +161,19 @@ class BagWriter:
         self.close()
 
     def open(self) -> None:
-        """Create the directory and the ``.mcap`` file and write the header."""
+        """Create the directory and the first ``.mcap`` file and write its header."""
         check_new_bag_directory(self.bag_dir)
         self.bag_dir.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "xb")  # noqa: SIM115 - closed in close()
-        self._writer = Writer(
-            self._file, chunk_size=self.options.chunk_size, compression=COMPRESSIONS[self.options.compression]
-        )
-        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._open_file()
+
+    def _open_file(self) -> None:
+        self.path = path = self.bag_dir / mcap_file_name(self.bag_dir, len(self._closed))
+        stream = open(path, "xb")  # noqa: SIM115 - closed in _close_file()
+        writer = Writer(stream, chunk_size=self.options.chunk_size, compression=COMPRESSIONS[self.options.compression])
+        writer.start(profile=PROFILE, library=LIBRARY)
+        self._file = _StorageFile(path, stream, writer)
+        for topic in self._topics.values():  # every file has every topic, as rosbag2 re-creates them on a split
+            self._register(topic)
 
     def has_topic(self, name: str) -> bool:
         """Whether ``name`` has a channel already."""
@@ -134,37 +183,60 @@ class BagWriter:
         self, name: str, definition: MessageDefinition, *, offered_qos_profiles: list[dict[str, Any]]
     ) -> None:
         """Add a channel for topic ``name`` of type ``definition.type_name`` (schema shared per type)."""
-        writer = self._require_open()
+        self._require_open()
         if name in self._topics:
             raise BagWriterError(f"topic {name!r} was added already")
-        schema_id = self._schemas.get(definition.type_name)
+        self._topics[name] = _Topic(name, definition, offered_qos_profiles)
+        self._register(self._topics[name])
+
+    def _register(self, topic: _Topic) -> None:
+        file, definition = self._require_open(), topic.definition
+        schema_id = file.schemas.get(definition.type_name)
         if schema_id is None:
-            schema_id = writer.register_schema(
+            schema_id = file.writer.register_schema(
                 definition.type_name, definition.encoding, definition.text.encode("utf-8")
             )
-            self._schemas[definition.type_name] = schema_id
-        metadata = {"offered_qos_profiles": qos_text(offered_qos_profiles), "topic_type_hash": definition.type_hash}
-        channel_id = writer.register_channel(name, SERIALIZATION_FORMAT, schema_id, metadata)
-        self._topics[name] = _Topic(name, definition.type_name, channel_id, offered_qos_profiles, definition.type_hash)
+            file.schemas[definition.type_name] = schema_id
+        metadata = {
+            "offered_qos_profiles": qos_text(topic.offered_qos_profiles),
+            "topic_type_hash": definition.type_hash,
+        }
+        file.channels[topic.name] = file.writer.register_channel(topic.name, SERIALIZATION_FORMAT, schema_id, metadata)
 
     def write(self, topic: str, data: bytes, *, log_time_ns: int, publish_time_ns: int, sequence: int = 0) -> None:
-        """Append one serialized (CDR) message of ``topic``."""
-        writer = self._require_open()
+        """Append one serialized (CDR) message of ``topic`` (to the next storage file if this one is full)."""
+        self._require_open()
         entry = self._topics.get(topic)
         if entry is None:
             raise BagWriterError(f"unknown topic {topic!r}: add_topic first")
-        writer.add_message(entry.channel_id, log_time_ns, data, publish_time_ns, sequence)
+        log_time_ns = _time_ns(f"{topic}: the log time (ns)", log_time_ns)
+        publish_time_ns = _time_ns(f"{topic}: the publish time (ns)", publish_time_ns)
+        if self._split_due(log_time_ns):
+            self._close_file()
+            self._open_file()
+        file = self._require_open()
+        file.writer.add_message(file.channels[topic], log_time_ns, data, publish_time_ns, sequence)
         entry.count += 1
-        if self._start_ns is None or log_time_ns < self._start_ns:
-            self._start_ns = log_time_ns
-        self._end_ns = max(self._end_ns, log_time_ns)
+        file.count += 1
+        if file.start_ns is None or log_time_ns < file.start_ns:
+            file.start_ns = log_time_ns
+        file.end_ns = max(file.end_ns, log_time_ns)
+
+    def _split_due(self, log_time_ns: int) -> bool:
+        """rosbag2's ``should_split_bagfile``: the file holds messages and is as large or as long as allowed."""
+        file, options = self._require_open(), self.options
+        if not (options.max_bag_size or options.max_bag_duration_ns) or file.count == 0:
+            return False
+        too_large = options.max_bag_size > 0 and file.stream.tell() >= options.max_bag_size
+        too_long = options.max_bag_duration_ns > 0 and log_time_ns - (file.start_ns or 0) > options.max_bag_duration_ns
+        return too_large or too_long
 
     def flush(self, *, sync: bool = True) -> None:
         """Seal the chunk in progress and push it to the file (``sync``: to the disk, too)."""
-        writer = self._require_open()
-        writer.flush()
+        file = self._require_open()
+        file.writer.flush()
         if sync:
-            os.fsync(self._file.fileno())
+            os.fsync(file.stream.fileno())
 
     @property
     def counts(self) -> dict[str, int]:
@@ -172,38 +244,53 @@ class BagWriter:
         return {name: t.count for name, t in self._topics.items()}
 
     def _bag_metadata(self) -> BagMetadata:
-        total = sum(t.count for t in self._topics.values())
-        start = self._start_ns or 0
-        duration = self._end_ns - start if total else 0
+        files = self._closed + ([self._file.entry()] if self._file is not None else [])
+        with_messages = [f for f in files if f["message_count"]]
+        start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in with_messages), default=0)
+        end = max(
+            (f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"] for f in with_messages),
+            default=0,
+        )
         return BagMetadata(
-            relative_file_paths=[self.path.name],
+            relative_file_paths=[f["path"] for f in files],
             starting_time_ns=start,
-            duration_ns=duration,
-            message_count=total,
+            duration_ns=end - start,
+            message_count=sum(f["message_count"] for f in files),
             topics=[
-                TopicInfo(t.name, t.type, t.offered_qos_profiles, t.type_hash, t.count) for t in self._topics.values()
+                TopicInfo(t.name, t.definition.type_name, t.offered_qos_profiles, t.definition.type_hash, t.count)
+                for t in self._topics.values()
             ],
-            files=[file_entry(self.path.name, starting_time_ns=start, duration_ns=duration, message_count=total)],
-            custom_data=self.custom_data,
+            files=files,
+            custom_data=dict(self.custom_data),
         )
 
-    def close(self) -> BagMetadata | None:
-        """Finish the ``.mcap`` (metadata record, summary, footer) and write ``metadata.yaml``; idempotent."""
-        if self._writer is None:
-            return self.metadata
-        writer, self._writer = self._writer, None
+    def _close_file(self) -> None:
+        """Finish the storage file (its metadata record with the bag's metadata so far, summary, footer)."""
+        file = self._require_open()
         metadata = self._bag_metadata()
-        writer.flush()
-        writer.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(metadata.as_dict())})
-        writer.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        metadata.write(self.bag_dir)
-        self.metadata = metadata
-        return metadata
+        self._file = None
+        self._closed.append(file.entry())
+        try:
+            file.writer.flush()
+            file.writer.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(metadata.as_dict())})
+            file.writer.finish()
+            file.stream.flush()
+            os.fsync(file.stream.fileno())
+        finally:
+            file.stream.close()
 
-    def _require_open(self) -> Writer:
-        if self._writer is None:
+    def close(self) -> BagMetadata | None:
+        """Finish the ``.mcap`` and write ``metadata.yaml`` (even if finishing the file failed); idempotent."""
+        if self._file is None:
+            return self.metadata
+        try:
+            self._close_file()
+        finally:
+            self.metadata = self._bag_metadata()
+            self.metadata.write(self.bag_dir)
+        return self.metadata
+
+    def _require_open(self) -> _StorageFile:
+        if self._file is None:
             raise BagWriterError(f"bag {self.bag_dir} is not open")
-        return self._writer
+        return self._file

@@ -20,6 +20,10 @@ METADATA_VERSION = 9
 STORAGE_IDENTIFIER = "mcap"
 SERIALIZATION_FORMAT = "cdr"
 ROS_DISTRO = "jazzy"
+# Keys of custom_data (string values, as rosbag2 keeps them) that this project's recorder and recover write.
+UNPLACED_KEY = "unplaced"  # JSON {topic: messages logged at the latest /clock for want of a valid time}
+STOPPED_EARLY_KEY = "stopped_early"  # the one-line reason the recorder stopped before it was asked to
+RECOVERED_KEY = "recovered"  # JSON: what ``recover`` salvaged and lost (colpitts_recorder.recover)
 _NS = 1_000_000_000
 _QOS_KEYS = (
     "history",
@@ -211,3 +215,12 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
         compression_mode=str(info.get("compression_mode", "")),
         ros_distro=str(info.get("ros_distro", "")),
     )
+
+
+def stopped_early(bag_dir: Path | str) -> str | None:
+    """Why the recording of ``bag_dir`` stopped before it was asked to (its ``custom_data``), or None (also for a
+    bag without a readable ``metadata.yaml``)."""
+    try:
+        return read_metadata(Path(bag_dir)).custom_data.get(STOPPED_EARLY_KEY)
+    except MetadataError:
+        return None
