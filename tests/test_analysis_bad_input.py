@@ -5,11 +5,15 @@ from __future__ import annotations
 import io
 import json
 import shutil
+from collections import Counter
 from contextlib import redirect_stderr, redirect_stdout
 from types import SimpleNamespace
 
 import pytest
 import yaml
+from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
@@ -107,14 +111,17 @@ def test_truncated_mcap_is_reported_on_its_readable_part(good, tmp_path):
     data = (bag / "bag_0.mcap").read_bytes()
     (bag / "bag_0.mcap").write_bytes(data[: len(data) // 2])
     result = _cli("report", bag, "--no-figures", "--json")
-    assert result.returncode == 0, result.stderr
-    assert "warning" in result.stderr and "damaged" in result.stderr
+    assert result.returncode == 1, result.stderr  # numbers of a part of the run: a negative verdict
+    warning, verdict = result.stderr.strip().splitlines()
+    assert "warning" in warning and "damaged" in warning
+    assert verdict.startswith("colpitts_analysis: error: incomplete: the bag holds steps 0..")
+    assert "| damaged: bag_0.mcap is damaged" in verdict
     report = json.loads(result.stdout)
     assert report["damaged"]
     assert 100 < report["steps"] < 1000  # a part of the 1000 steps
     assert report["tss_after_enable"] > 0
     text = _cli("info", bag)
-    assert text.returncode == 0 and "DAMAGED" in text.stdout
+    assert text.returncode == 0 and "DAMAGED" in text.stdout and "INCOMPLETE" in text.stdout
 
 
 def test_unknown_message_type(tmp_path):
@@ -134,3 +141,56 @@ def test_bad_options(good):
     _one_line_error(_cli("frobnicate", good), "invalid choice")
     _one_line_error(_cli("play", good, "--rate", "0"), "rate")
     _one_line_error(_cli("play", good, "--topics", "/nope"), "no topic /nope")
+
+
+def _flip_a_bit_in_a_chunk(good, tmp_path, which=5):
+    """A copy of the bag with one bit flipped in the middle of its chunk number ``which``; that chunk's index."""
+    bag = _copy(good, tmp_path)
+    path = bag / "bag_0.mcap"
+    with open(path, "rb") as stream:
+        chunk = sorted(make_reader(stream).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)[which]
+    data = bytearray(path.read_bytes())
+    data[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0x10
+    path.write_bytes(bytes(data))
+    return bag, chunk
+
+
+@pytest.mark.parametrize(
+    "verb, options",
+    [("info", []), ("report", ["--no-figures"]), ("export", ["--out", "csv"]), ("play", ["--topics", "/slave/state"])],
+)
+def test_a_bit_flipped_chunk_is_one_line_naming_the_file_and_the_chunk(good, tmp_path, verb, options):
+    bag, chunk = _flip_a_bit_in_a_chunk(good, tmp_path)
+    result = _cli(verb, bag, *(tmp_path / o if o == "csv" else o for o in options))
+    _one_line_error(
+        result, f"{bag / 'bag_0.mcap'}: corrupt: chunk at offset {chunk.chunk_start_offset}", f"recover {bag}"
+    )
+    assert not (tmp_path / "csv").exists()  # export found it before writing anything
+
+
+def test_recover_skips_a_corrupt_chunk_and_says_what_it_lost_and_report_does_too(good, tmp_path):
+    bag, chunk = _flip_a_bit_in_a_chunk(good, tmp_path)
+    with open(good / "run_0.mcap", "rb") as stream:
+        summary = make_reader(stream).get_summary()
+        stream.seek(chunk.chunk_start_offset)
+        records = breakup_chunk(next(iter(StreamReader(stream, skip_magic=True, emit_chunks=True).records)))
+    lost = Counter(summary.channels[r.channel_id].topic for r in records if isinstance(r, Message))
+    result = _cli("recover", bag, "--out", tmp_path / "saved", "--json")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert f"lost: the chunk at offset {chunk.chunk_start_offset} of bag_0.mcap" in line
+    data = json.loads(result.stdout)
+    [lost_chunk] = data["lost_chunks"]
+    assert lost_chunk["messages"] == dict(lost) and data["problems"] == []
+    assert data["total"] == summary.statistics.message_count - sum(lost.values())  # every other chunk is kept
+    recovered = json.loads(
+        yaml.safe_load((tmp_path / "saved" / "metadata.yaml").read_text())["rosbag2_bagfile_information"][
+            "custom_data"
+        ]["recovered"]
+    )
+    assert recovered["lost_chunks"] == data["lost_chunks"]
+    report = _cli("report", tmp_path / "saved", "--no-figures")
+    assert report.returncode == 1
+    assert f"RECOVERED, LOST: the chunk at offset {chunk.chunk_start_offset} of bag_0.mcap" in report.stdout
+    assert "INCOMPLETE: the bag holds steps 0.." in report.stdout
+    assert "recovered with losses" in report.stderr.strip().splitlines()[-1]

@@ -25,6 +25,7 @@ from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS, ColpittsParams
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
+from colpitts_recorder.bag_writer import WriterOptions
 
 SCENARIO = Scenario(dt=1e-3, t_final=4.0, enable_at=1.0)
 
@@ -96,9 +97,9 @@ def test_info_counts_rates_and_schedule(bag_dir):
         "/master/state": n + 1,
         "/slave/state": n + 1,
         "/controller/u": n,
-        "/run_parameters": 2,
+        "/run_parameters": 3,
     }
-    assert data["message_count"] == 4 * n + 3 + 2
+    assert data["message_count"] == 4 * n + 3 + 3
     assert data["duration_s"] == pytest.approx(SCENARIO.t_final)
     rates = {t["name"]: t["rate_hz"] for t in data["topics"]}
     assert rates["/master/state"] == pytest.approx(1000.0)
@@ -251,3 +252,37 @@ def test_report_replays_a_run_under_its_recorded_conditions(tmp_path, conditions
     # Replayed as if ideal, the same states are not the scheme's: the conditions are what makes them agree.
     ideal = dataclasses.replace(run, conditions=Conditions())
     assert not metrics.offline_twin(ideal)["max_state_difference"] <= 1e-9
+
+
+def test_a_split_bag_is_analysed_as_one(tmp_path):
+    trajectory = simulate(Scenario(dt=1e-3, t_final=1.0, enable_at=0.2), PAPER_GAINS)
+    write_trajectory_bag(tmp_path / "whole", trajectory)
+    write_trajectory_bag(tmp_path / "split", trajectory, options=WriterOptions(max_bag_duration_ns=2 * 10**8))
+    whole, parts = open_bag(tmp_path / "whole"), open_bag(tmp_path / "split")
+    whole_info, split_info = info(whole), info(parts)
+    assert split_info["files"] == [f"split_{i}.mcap" for i in range(5)]
+    for key in ("topics", "run", "duration_s", "message_count"):
+        assert split_info[key] == whole_info[key], key
+    split_report, whole_report = report(parts), report(whole)
+    for key in ("tss_after_enable", "offline", "settling_time_s", "not_trustworthy", "incomplete", "steps"):
+        assert split_report[key] == whole_report[key], key
+    assert whole_report["incomplete"] is None
+    log_times = [m.log_time_ns for m in parts.messages()]
+    assert log_times == sorted(log_times) and len(log_times) == whole.message_count  # merged in log-time order
+    rows = export(parts, tmp_path / "csv")["files"]
+    assert {t: f["rows"] for t, f in rows.items()} == {t["name"]: t["count"] for t in whole_info["topics"]}
+
+
+def test_a_bag_shorter_than_its_run_parameters_say_is_incomplete(tmp_path, trajectory, capsys):
+    # As the bag of a run whose slave was killed at step 2500 of 4000.
+    write_trajectory_bag(tmp_path / "short", trajectory, last_step=2500)
+    n = SCENARIO.n_steps
+    assert main(["report", str(tmp_path / "short"), "--no-figures", "--json"]) == 1
+    out, err = capsys.readouterr()
+    assert json.loads(out)["incomplete"] == [
+        f"the bag holds steps 0..2500 of the run's 0..{n} (steps = {n} of /colpitts_master)",
+        f"/controller/u lacks {n - 2501} of the run's {n} control inputs U_0..U_{n - 1}",
+    ]
+    assert err.startswith("colpitts_analysis: error: incomplete: the bag holds steps 0..2500") and err.count("\n") == 1
+    assert main(["info", str(tmp_path / "short")]) == 0  # a description, not a verdict
+    assert "INCOMPLETE: the bag holds steps 0..2500" in capsys.readouterr().out

@@ -1,8 +1,11 @@
 """``python -m colpitts_analysis info|report|play|export|recover BAG [--json] [--out DIR]``.
 
-Bad input (not a bag, empty or damaged metadata, unknown types, bad options)
-is one line on stderr and exit status 2. A damaged ``.mcap`` is read as far
-as it is complete; the output says so (and a warning goes to stderr).
+Bad input (not a bag, empty or damaged metadata, unknown types, bad options,
+a corrupt chunk in a finished file) is one line on stderr and exit status 2.
+A truncated ``.mcap`` is read as far as it is complete; the output says so
+(and a warning goes to stderr). Exit status 1, with one line on stderr, is a
+negative verdict: ``report`` on a run that is not trustworthy, incomplete,
+damaged or recovered with losses; ``recover`` that could salvage only a part.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from colpitts_recorder.metadata import MetadataError
 from colpitts_recorder.recover import RecoverError, recover
 
 PROG = "colpitts_analysis"
-UNTRUSTWORTHY_EXIT_STATUS = 1
+VERDICT_EXIT_STATUS = 1
 
 
 def build_parser() -> ArgumentParser:
@@ -67,11 +70,13 @@ def _execute(options: Any) -> tuple[dict[str, Any], str]:
     if options.verb == "recover":
         result = recover(options.bag, options.out)
         data = {
-            "source": str(result.source),
+            "sources": [str(path) for path in result.sources],
             "output": str(result.output),
             "kept": result.kept,
             "total": result.total,
-            "problem": result.problem or None,
+            "lost_chunks": result.lost_chunks,
+            "problems": result.problems,
+            "lossless": result.lossless,
         }
         return data, format_recover(data)
     bag = open_bag(options.bag)
@@ -100,6 +105,28 @@ def _execute(options: Any) -> tuple[dict[str, Any], str]:
     return data, format_play(data)
 
 
+def verdict(verb: str, data: dict[str, Any]) -> str | None:
+    """The one line of a negative verdict (exit 1), or None: a report whose numbers must not be taken as the
+    run's (not trustworthy, incomplete, damaged, recovered with losses), a recovery that lost something."""
+    if verb == "recover":
+        lost = [f"the chunk at offset {c['offset']} of {c['file']}" for c in data["lost_chunks"]] + data["problems"]
+        return None if data["lossless"] else f"salvaged {data['total']} messages; lost: {'; '.join(lost)}"
+    if verb != "report":
+        return None
+    recovered = data["recording"]["recovered"]
+    parts = [
+        f"{what}: {'; '.join(reasons)}"
+        for what, reasons in (
+            ("not trustworthy", data.get("not_trustworthy")),
+            ("incomplete", data.get("incomplete")),
+            ("damaged", [data["damaged"]] if data.get("damaged") else None),
+            ("recovered with losses", ["see RECOVERED"] if recovered and not recovered["lossless"] else None),
+        )
+        if reasons
+    ]
+    return " | ".join(parts) or None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     def _main(argv: Sequence[str] | None) -> int:
         options = build_parser().parse_args(argv)
@@ -107,9 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_ros_domain_id()
         data, text = _execute(options)
         print(json.dumps(data) if options.json else text)
-        if data.get("not_trustworthy"):  # a report whose numbers must not be taken as the run's
-            print(f"{PROG}: error: not trustworthy: {'; '.join(data['not_trustworthy'])}", file=sys.stderr)
-            return UNTRUSTWORTHY_EXIT_STATUS
+        negative = verdict(options.verb, data)
+        if negative is not None:
+            print(f"{PROG}: error: {negative}", file=sys.stderr)
+            return VERDICT_EXIT_STATUS
         return 0
 
     return run_main(

@@ -1,7 +1,10 @@
 """The analysis verbs as functions: ``info``, ``report``, ``export`` return plain dicts (JSON-ready).
 
 Each works on an opened ``Bag``; on a damaged bag it uses the readable part
-and puts the reason in ``damaged``.
+and puts the reason in ``damaged``. ``info`` and ``report`` also say what the
+recording says of itself (``recording``: messages without a valid time, an
+early stop, a recovery and its losses) and, for a synchronisation run, whether
+the bag holds less than the run stated (``incomplete``).
 """
 
 from __future__ import annotations
@@ -21,7 +24,58 @@ from colpitts_analysis.figures import write_figures
 from colpitts_analysis.run import BagRun, extract_run, gain_events, graph_topic
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.run_record import tss_after_enable
-from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
+from colpitts_graph.topics import CONTROL_TOPIC, MASTER_NODE, MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
+from colpitts_recorder.metadata import RECOVERED_KEY, STOPPED_EARLY_KEY, UNPLACED_KEY
+
+
+def _json_entry(bag: Bag, key: str) -> Any:
+    """A JSON value of the bag's ``custom_data``; the raw text if it is not JSON."""
+    text = bag.metadata.custom_data.get(key)
+    if text is None:
+        return None
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def recording(bag: Bag) -> dict[str, Any]:
+    """What the bag says of its recording (``custom_data``): messages logged at the latest /clock for want of a
+    valid time (topic -> count), why the recorder stopped early, and a recovery: its sources, lost chunks and
+    problems, and ``lossless``."""
+    recovered = _json_entry(bag, RECOVERED_KEY)
+    if recovered is not None:
+        if not isinstance(recovered, dict):
+            recovered = {"from": [], "lost_chunks": [], "problems": [f"unreadable recovery record {recovered!r}"]}
+        recovered["lossless"] = not recovered.get("lost_chunks") and not recovered.get("problems")
+    return {
+        "unplaced": _json_entry(bag, UNPLACED_KEY),
+        "stopped_early": bag.metadata.custom_data.get(STOPPED_EARLY_KEY),
+        "recovered": recovered,
+    }
+
+
+def incomplete(bag: Bag, run: BagRun) -> list[str]:
+    """Why the bag holds less of the run than the run stated: an early stop of the recorder, states that do not
+    cover steps 0..N of the master's ``steps`` N (run_parameters), control inputs missing of U_0..U_{N-1}."""
+    reasons = []
+    stopped = bag.metadata.custom_data.get(STOPPED_EARLY_KEY)
+    if stopped:
+        reasons.append(f"the recorder stopped early: {stopped}")
+    n = run.stated_steps
+    if n is None:
+        return reasons
+    first, last = run.first_step, run.first_step + run.n_steps
+    master = graph_topic(bag, MASTER_NODE)
+    if first > 0 or last < n:
+        reasons.append(f"the bag holds steps {first}..{last} of the run's 0..{n} (steps = {n} of {master})")
+    control_topic = graph_topic(bag, CONTROL_TOPIC)
+    if control_topic in bag.topics:
+        held = np.unique(run.control_steps)
+        missing = n - int(np.count_nonzero((held >= 0) & (held < n)))
+        if missing:
+            reasons.append(f"{control_topic} lacks {missing} of the run's {n} control inputs U_0..U_{n - 1}")
+    return reasons
 
 
 def _run_facts(run: BagRun) -> dict[str, Any]:
@@ -56,9 +110,11 @@ def info(bag: Bag) -> dict[str, Any]:
     return {
         "bag": str(bag.path),
         "storage": bag.metadata.storage_identifier,
-        "file": bag.mcap_path.name,
-        "size_bytes": bag.mcap_path.stat().st_size,
+        "files": [path.name for path in bag.mcap_paths],
+        "size_bytes": bag.size_bytes,
         "damaged": bag.damaged or None,
+        "recording": recording(bag),
+        "incomplete": (incomplete(bag, run) or None) if run is not None else None,
         "ros_distro": bag.metadata.ros_distro,
         "start_ns": bag.start_ns,
         "duration_s": duration_s,
@@ -106,6 +162,8 @@ def report(bag: Bag, *, threshold: float = metrics.DEFAULT_THRESHOLD, out_dir: P
         "final_error_norm": float(metrics.error_norms(run)[-1]),
         "offline": (twin := metrics.offline_twin(run)),
         "not_trustworthy": untrustworthy(run, twin) or None,
+        "incomplete": incomplete(bag, run) or None,
+        "recording": recording(bag),
         "parameter_events": [asdict(e) for e in run.gain_events],
         "figures": [str(p) for p in write_figures(run, out_dir)] if out_dir is not None else [],
     }
@@ -156,6 +214,7 @@ def export(bag: Bag, out_dir: Path, *, overwrite: bool = False) -> dict[str, Any
     existing = [path for path in paths.values() if path.exists()]
     if existing and not overwrite:
         raise BagError(f"{existing[0]} exists; not overwriting (--force overwrites)")
+    bag.verify()  # a corrupt chunk is found before any CSV is written
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {}
     for topic, path in paths.items():

@@ -147,6 +147,7 @@ def play(
     if unknown:
         raise BagError(f"{bag.path}: no topic {', '.join(unknown)} in the bag")
     classes = message_classes(bag, chosen)  # before joining the domain: bad input costs no discovery wait
+    bag.verify()  # a corrupt chunk is found before anything is published
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     sent = dict.fromkeys(chosen, 0)
     try:

@@ -21,6 +21,7 @@ from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    MASTER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENTS_TOPIC,
@@ -51,7 +52,9 @@ class BagRun(RunRecord):
 
     The record holds the contiguous steps both oscillators have from the first one (``first_step``, ``t`` as
     recorded) and one input per /controller/u message (``control_steps``). ``conditions``: the loop's, from the
-    nodes' parameters as the run started (``run_parameters``); the record's delay is theirs.
+    nodes' parameters as the run started (``run_parameters``); the record's delay is theirs. ``stated_steps``: the
+    last step N the master was to publish (its ``steps`` parameter there), None if the bag does not say or it was
+    0 (run until stopped).
     """
 
     delay_steps: int = field(init=False)  # conditions.delay_steps
@@ -59,6 +62,7 @@ class BagRun(RunRecord):
     conditions: Conditions = IDEAL
     notes: list[str] = field(default_factory=list)
     duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
+    stated_steps: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "delay_steps", self.conditions.delay_steps)
@@ -206,4 +210,12 @@ def extract_run(bag: Bag) -> BagRun:
         conditions=run_conditions(parameters, graph_namespace(bag)),
         notes=notes,
         duplicates=duplicates,
+        stated_steps=stated_steps(parameters, graph_namespace(bag)),
     )
+
+
+def stated_steps(parameters: dict[str, dict[str, Any]], namespace: str) -> int | None:
+    """The last step N of the run as its master stated it (``steps`` in run_parameters), None if not stated or
+    0 (run until stopped)."""
+    steps = parameters.get(absolute_name(MASTER_NODE, namespace), {}).get("steps")
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) and steps > 0 else None

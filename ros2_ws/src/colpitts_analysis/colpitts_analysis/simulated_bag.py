@@ -2,8 +2,8 @@
 
 The bag looks like a recording of the node graph for the same schedule:
 /clock, /master/state, /slave/state and /controller/u per step (no
-/sync_error), log time = sim time t_k, and the controller's and the slave's
-parameters that state the loop's conditions on run_parameters. It lets the
+/sync_error), log time = sim time t_k, and on run_parameters the master's
+``steps`` and the controller's and the slave's parameters that state the loop's conditions. It lets the
 analysis verbs be used on the offline simulator's output, and the tests check
 them on it.
 """
@@ -26,6 +26,7 @@ from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    MASTER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENT_TYPE,
@@ -51,9 +52,11 @@ def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> Non
 
 
 def _run_parameters(trajectory: Trajectory, namespace: str) -> list[ParameterEvent]:
-    """What the controller and the slave would have published on run_parameters for ``trajectory``'s conditions."""
+    """What the ring nodes would have published on run_parameters for ``trajectory``'s schedule and conditions
+    (the master: its last step; the controller and the slave: the loop's conditions)."""
     scenario = trajectory.scenario
     parameters = condition_parameters(scenario)
+    master = {"steps": scenario.n_steps}
     controller = parameters[CONTROLLER_NODE] | {"enable_step": scenario.enable_step}
     slave = parameters[SLAVE_NODE]
     return [
@@ -61,7 +64,7 @@ def _run_parameters(trajectory: Trajectory, namespace: str) -> list[ParameterEve
             node=absolute_name(node, namespace),
             new_parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()],
         )
-        for node, values in ((CONTROLLER_NODE, controller), (SLAVE_NODE, slave))
+        for node, values in ((MASTER_NODE, master), (CONTROLLER_NODE, controller), (SLAVE_NODE, slave))
     ]
 
 

@@ -15,6 +15,28 @@ def _damaged(data: dict[str, Any]) -> list[str]:
     return [f"DAMAGED: {data['damaged']} (the readable part only)"] if data.get("damaged") else []
 
 
+def _recording(data: dict[str, Any]) -> list[str]:
+    """What the bag says of its recording, and what it lacks of the run."""
+    facts = data["recording"]
+    lines = [
+        f"UNPLACED: {n} message(s) on {topic} without a valid time, logged at the latest /clock"
+        for topic, n in (facts["unplaced"] or {}).items()
+    ]
+    recovered = facts["recovered"]
+    if recovered is not None:
+        sources = ", ".join(recovered.get("from") or []) or "?"
+        lines.append(f"RECOVERED from {sources}" + (": nothing lost" if recovered["lossless"] else ""))
+        for chunk in recovered.get("lost_chunks") or []:
+            lost = ", ".join(f"{topic} {n}" for topic, n in chunk.get("messages", {}).items()) or "messages unknown"
+            lines.append(
+                f"RECOVERED, LOST: the chunk at offset {chunk.get('offset')} of {chunk.get('file')} ({lost}; "
+                f"{chunk.get('error')})"
+            )
+        lines += [f"RECOVERED, LOST: what followed: {problem}" for problem in recovered.get("problems") or []]
+    lines += [f"INCOMPLETE: {reason}" for reason in data.get("incomplete") or ()]
+    return lines
+
+
 def _run_lines(run: dict[str, Any]) -> list[str]:
     lines = [
         f"steps         {run['first_step']}..{run['first_step'] + run['steps']} (dt = {run['dt']:.6g} s)",
@@ -39,8 +61,9 @@ def _events(events: list[dict[str, Any]]) -> list[str]:
 def format_info(data: dict[str, Any]) -> str:
     """``info`` as text."""
     lines = [
-        f"bag           {data['bag']} ({data['storage']}, {data['file']}, {data['size_bytes']} bytes)",
+        f"bag           {data['bag']} ({data['storage']}, {', '.join(data['files'])}, {data['size_bytes']} bytes)",
         *_damaged(data),
+        *_recording(data),
         f"duration      {data['duration_s']:.6g} s of log time from {data['start_ns']} ns",
         f"messages      {data['message_count']}",
         f"{'topic':<20} {'type':<36} {'count':>8} {'rate/s':>10}",
@@ -58,7 +81,7 @@ def format_report(data: dict[str, Any]) -> str:
     """``report`` as text."""
     peak = data["peak_error_after_enable"]
     offline = data["offline"]
-    lines = [f"bag           {data['bag']}", *_damaged(data), *_run_lines(data)]
+    lines = [f"bag           {data['bag']}", *_damaged(data), *_recording(data), *_run_lines(data)]
     lines += [
         conditions_text(data["conditions"]),
         f"TSS after enabling       {_num(data['tss_after_enable'], '.10g')}",
@@ -106,8 +129,10 @@ def format_play(data: dict[str, Any]) -> str:
 
 def format_recover(data: dict[str, Any]) -> str:
     """``recover`` as text."""
-    lines = [f"recovered {data['total']} messages from {data['source']} into {data['output']}"]
-    if data["problem"]:
-        lines.append(f"the source ended: {data['problem']}")
+    lines = [f"recovered {data['total']} messages from {', '.join(data['sources'])} into {data['output']}"]
+    for chunk in data["lost_chunks"]:
+        lost = ", ".join(f"{topic} {n}" for topic, n in chunk["messages"].items()) or "messages unknown"
+        lines.append(f"lost: the chunk at offset {chunk['offset']} of {chunk['file']} ({lost}; {chunk['error']})")
+    lines += [f"the source ended: {problem}" for problem in data["problems"]]
     lines += [f"{topic:<20} {n:>8}" for topic, n in data["kept"].items()]
     return "\n".join(lines)
