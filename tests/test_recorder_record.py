@@ -272,3 +272,19 @@ def test_play_into_a_subscriber(ros, recorded):
     assert got["/master/state"] == list(range(N))  # in the recorded order, none lost
     assert sorted(got[CONTROL_TOPIC]) == list(range(N))
     assert json.loads(out)["sent"] == {"/master/state": N, CONTROL_TOPIC: N, "/clock": N}
+
+
+def test_a_four_byte_message_on_sync_error_is_recorded_as_it_came(ros, tmp_path):
+    node, _ = ros
+    process = _start_recorder(tmp_path / "raw", ros)
+    node.publish_run(5)
+    node.sync_error.publish(b"\x00\x01\x00\x00")  # rclpy's raw publish: serialized bytes of no SyncError
+    assert node.sync_error.wait_for_all_acked(Duration(seconds=20))
+    code, err = _stop(process, signal.SIGINT)
+    assert code == 0 and "Traceback" not in err, err  # was: a struct.error traceback, exit 1, a bag cut short
+    metadata = read_metadata(tmp_path / "raw")
+    assert {t.name: t.message_count for t in metadata.topics}["/sync_error"] == 1
+    assert json.loads(metadata.custom_data["unplaced"]) == {"/sync_error": 1}
+    with AnyReader([tmp_path / "raw"]) as reader:
+        [(log_time, raw)] = [(t, bytes(raw)) for c, t, raw in reader.messages() if c.topic == "/sync_error"]
+    assert raw == b"\x00\x01\x00\x00" and log_time == 4 * 10**6  # at the latest /clock: step 4's

@@ -2,9 +2,11 @@
 
 import sys
 
-from colpitts_graph.interrupt import exit_with_parent
+from colpitts_graph.interrupt import exit_on_interrupt
 
-exit_with_parent()  # started by the launcher: finish the bag (SIGTERM) if the launcher dies
+# Until the recorder's own handling is in place: Ctrl-C is one line, not an import traceback. Also: started by
+# the launcher, finish the bag (SIGTERM) if the launcher dies.
+exit_on_interrupt("colpitts_recorder")
 
 from colpitts_recorder.cli import main  # noqa: E402
 

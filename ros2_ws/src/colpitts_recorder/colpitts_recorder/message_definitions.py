@@ -130,9 +130,28 @@ def is_stamped(message_type: type) -> bool:
     return next(iter(fields.values()), None) == "std_msgs/Header"
 
 
+def _leading_time(data: bytes) -> tuple[int, int]:
+    """(sec, nanosec) of the builtin_interfaces/Time a serialized message begins with: CDR encapsulation header,
+    then int32 sec, uint32 nanosec."""
+    order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
+    return struct.unpack_from(f"{order}iI", data, 4)
+
+
 def leading_time_ns(data: bytes) -> int:
     """The builtin_interfaces/Time a serialized message begins with (rosgraph_msgs/msg/Clock's ``clock``, a
-    stamped message's ``header.stamp``): CDR encapsulation header, then int32 sec, uint32 nanosec."""
-    order = "<" if data[1] & 1 else ">"  # encapsulation kind: odd = little-endian
-    sec, nanosec = struct.unpack_from(f"{order}iI", data, 4)
+    stamped message's ``header.stamp``), in ns."""
+    sec, nanosec = _leading_time(data)
     return sec * 1_000_000_000 + nanosec
+
+
+def stamp_ns(data: bytes) -> int | None:
+    """``leading_time_ns`` if ``data`` begins with a time that a log time can be, else None: bytes too short for
+    one, a negative second (MCAP log times are unsigned), or a ``nanosec`` of a second or more.
+
+    Any ``builtin_interfaces/Time`` with ``sec >= 0`` and ``nanosec < 10**9`` is taken (up to 2**31 - 1 s: within
+    MCAP's uint64 and rosbag2's int64 nanoseconds), however far from the run's time it is.
+    """
+    if len(data) < 12:
+        return None
+    sec, nanosec = _leading_time(data)
+    return sec * 1_000_000_000 + nanosec if sec >= 0 and nanosec < 1_000_000_000 else None

@@ -13,8 +13,14 @@ which put a master state and the slave state of its step up to 1.5 s of sim
 time apart in as-fast-as-possible runs (the master runs ahead). With
 ``use_sim_time=False`` the log time is the middleware's reception time. The
 publish time is the middleware's source timestamp (the publisher's wall clock)
-either way. The times are read from the serialized messages (``leading_time_ns``),
-so /clock is not taken and decoded a second time by a time-source subscription. A topic's channel is
+either way. The times are read from the serialized messages (``stamp_ns``),
+so /clock is not taken and decoded a second time by a time-source subscription.
+
+No message's content can stop the recording: the bytes are stored as they came,
+and a message of a stamped topic or of /clock whose bytes hold no valid time
+(too short, a negative second, nanoseconds of a second or more) is logged at the
+latest valid /clock instead and counted per topic (``unplaced``: the bag's
+``custom_data`` and the final log line). A topic's channel is
 created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
@@ -27,6 +33,10 @@ Stopping: SIGINT or SIGTERM does not shut the context down at once (rclpy's
 default handler would, and the messages still in flight would be lost);
 the node drains until nothing has arrived for ``drain_quiet`` seconds, then
 the bag is finished (metadata.yaml + a complete .mcap) and the exit status is 0.
+The recording also stops, without draining, when the bag's disk has less than
+``min_free_space`` bytes free (looked at with every flush) or the bag cannot be
+written (an OSError): the bag is finished as far as it got, its ``custom_data``
+says why (``stopped_early``), and ``record`` returns the reason.
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ import signal
 import threading
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -51,14 +62,15 @@ from colpitts_graph.node_support import steady_timer
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
 from colpitts_recorder.bag_writer import BagWriter
+from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE, low_space
 from colpitts_recorder.message_definitions import (
     MessageDefinition,
     is_stamped,
-    leading_time_ns,
     message_class,
     message_definition,
+    stamp_ns,
 )
-from colpitts_recorder.metadata import qos_dict
+from colpitts_recorder.metadata import STOPPED_EARLY_KEY, UNPLACED_KEY, qos_dict
 
 _SEQUENCE_UNSUPPORTED = 2**64 - 1
 _BURST = 256
@@ -83,6 +95,15 @@ def keep_all(qos: QoSProfile) -> QoSProfile:
     )
 
 
+@dataclass(frozen=True)
+class RecordResult:
+    """How a recording ended: messages written and ``unplaced`` per topic, and why it stopped early (or None)."""
+
+    counts: dict[str, int]
+    unplaced: dict[str, int]
+    stop_reason: str | None
+
+
 class Recorder(Node):
     """Subscribe to ``topics`` (name -> (type, QoS)) and write every message to ``writer``."""
 
@@ -93,13 +114,17 @@ class Recorder(Node):
         *,
         use_sim_time: bool = True,
         flush_period: float = 0.25,
+        min_free_space: int = DEFAULT_MIN_FREE_SPACE,
     ) -> None:
         # rclpy's parameter services, but a dump loads back cleanly (``colpitts_graph.parameter_service``).
         super().__init__(RECORDER_NODE, start_parameter_services=False)
         self._parameter_service = RingParameterService(self)
         self._writer = writer
         self._sim_time = use_sim_time
-        self._sim_now_ns = 0  # the latest /clock, as a sim-time node clock would read it
+        self._min_free_space = min_free_space
+        self._sim_now_ns = 0  # the latest valid /clock, as a sim-time node clock would read it
+        self.unplaced: dict[str, int] = {}  # topic -> messages logged at the latest /clock for want of a valid time
+        self.stop_reason: str | None = None  # why the recording stopped before it was asked to
         self._definitions: dict[str, MessageDefinition] = {}
         self._stamped: set[str] = set()  # topics logged at their messages' header stamp
         self._by_topic: dict[str, Subscription] = {}
@@ -125,6 +150,15 @@ class Recorder(Node):
         steady_timer(self, flush_period, self._on_flush)
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        if self.stop_reason is not None:
+            return
+        try:
+            self._take_all(topic, data, info)
+        except OSError as error:  # the disk is full or gone: stop, and finish what can be finished
+            self.stop_reason = f"cannot write the bag {self._writer.bag_dir}: {error}"
+        self.last_message_time = time.monotonic()
+
+    def _take_all(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         self._write(topic, data, info)
         # The executor takes one message per wait; taking the rest of a burst here saves a wait
         # (the bulk of rclpy's per-message cost) for each. Bounded, so other topics are not starved.
@@ -135,28 +169,39 @@ class Recorder(Node):
                 if taken is None:
                     break
                 self._write(topic, *taken)
-        self.last_message_time = time.monotonic()
 
     def _write(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         if not self._writer.has_topic(topic):
             self._add_channel(topic)
             self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
-        if topic == self._clock_topic:
-            self._sim_now_ns = leading_time_ns(data)
-        if not self._sim_time:
-            log_time = info["received_timestamp"]
-        elif topic in self._stamped:
-            log_time = leading_time_ns(data)
-        else:
-            log_time = self._sim_now_ns
         sequence = info.get("publication_sequence_number", 0)
         self._writer.write(
             topic,
             data,
-            log_time_ns=log_time,
+            log_time_ns=self._log_time(topic, data, info),
             publish_time_ns=info["source_timestamp"],
             sequence=0 if sequence == _SEQUENCE_UNSUPPORTED else sequence % 2**32,
         )
+
+    def _log_time(self, topic: str, data: bytes, info: dict[str, Any]) -> int:
+        """A stamped message's stamp, /clock's own time, else the latest valid /clock (sim time); the reception
+        time without sim time. A stamped message or a /clock without a valid time is counted in ``unplaced``."""
+        if not self._sim_time:
+            return info["received_timestamp"]
+        if topic != self._clock_topic and topic not in self._stamped:
+            return self._sim_now_ns
+        stamp = stamp_ns(data)
+        if stamp is None:
+            if topic not in self.unplaced:
+                self.get_logger().warning(
+                    f"{topic}: a message of {len(data)} bytes without a valid time: logged at the latest /clock "
+                    "(counted in the bag's custom_data 'unplaced')"
+                )
+            self.unplaced[topic] = self.unplaced.get(topic, 0) + 1
+            return self._sim_now_ns
+        if topic == self._clock_topic:
+            self._sim_now_ns = stamp
+        return stamp
 
     def _check_first_sequence(self, topic: str, sequence: int) -> None:
         # A single publisher numbers its messages from 1: a later first number means the ones before
@@ -193,13 +238,26 @@ class Recorder(Node):
         return response
 
     def _on_flush(self) -> None:
-        self._writer.flush()
+        if self.stop_reason is not None:
+            return
+        try:
+            self._writer.flush()
+            self.stop_reason = low_space(self._writer.bag_dir, self._min_free_space)
+        except OSError as error:
+            self.stop_reason = f"cannot write the bag {self._writer.bag_dir}: {error}"
 
-    def add_silent_topics(self) -> None:
-        """Give every subscribed topic without messages its (empty) channel, as rosbag2 lists it."""
+    def finish_bag(self) -> RecordResult:
+        """What to do before the bag is closed: give every subscribed topic without messages its (empty) channel,
+        as rosbag2 lists it, and put in ``custom_data`` what the recording says of itself (messages without a
+        valid time, an early stop); the recording's result."""
         for topic in self._definitions:
             if not self._writer.has_topic(topic):
                 self._add_channel(topic)
+        if self.unplaced:
+            self._writer.custom_data[UNPLACED_KEY] = json.dumps(self.unplaced)
+        if self.stop_reason is not None:
+            self._writer.custom_data[STOPPED_EARLY_KEY] = self.stop_reason
+        return RecordResult(self._writer.counts, dict(self.unplaced), self.stop_reason)
 
 
 def record(
@@ -211,36 +269,46 @@ def record(
     batch_period: float,
     drain_quiet: float,
     drain_limit: float,
+    min_free_space: int = DEFAULT_MIN_FREE_SPACE,
     args: Sequence[str] | None = None,
-) -> dict[str, int]:
-    """Record until SIGINT/SIGTERM, drain, finish the bag; return the per-topic counts."""
+) -> RecordResult:
+    """Record until SIGINT/SIGTERM (drain, then finish the bag) or until the bag's disk is low (finish at once)."""
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
     try:
         with writer:
-            node = Recorder(writer, use_sim_time=use_sim_time, flush_period=flush_period)
+            node = Recorder(writer, use_sim_time=use_sim_time, flush_period=flush_period, min_free_space=min_free_space)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             node.get_logger().info(f"recording to {bag_dir}")
-            while not stop.is_set():
+            while not stop.is_set() and node.stop_reason is None:
                 before = node.last_message_time
                 executor.spin_once(timeout_sec=0.1)
                 if node.last_message_time != before:
                     # Messages came: let the next ones queue up (keep-all) so that one wake-up takes a
                     # burst; waking per message costs most of a core at 4,000 messages/s.
                     time.sleep(batch_period)
-            node.get_logger().info("stopping: draining messages still in flight")
-            deadline = time.monotonic() + drain_limit
-            node.last_message_time = time.monotonic()
-            while time.monotonic() - node.last_message_time < drain_quiet and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.05)
-            node.add_silent_topics()
-            counts = writer.counts
-            node.get_logger().info(f"bag {bag_dir} finished: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+            if node.stop_reason is None:
+                node.get_logger().info("stopping: draining messages still in flight")
+                deadline = time.monotonic() + drain_limit
+                node.last_message_time = time.monotonic()
+                while (
+                    time.monotonic() - node.last_message_time < drain_quiet
+                    and time.monotonic() < deadline
+                    and node.stop_reason is None
+                ):
+                    executor.spin_once(timeout_sec=0.05)
+            result = node.finish_bag()
             executor.remove_node(node)
-            node.destroy_node()
+        unplaced = f"; without a valid time (logged at the latest /clock): {result.unplaced}" if result.unplaced else ""
+        node.get_logger().info(
+            f"bag {bag_dir} finished: " + ", ".join(f"{t} {n}" for t, n in result.counts.items()) + unplaced
+        )
     finally:
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
-    return counts
+    return result
