@@ -17,6 +17,7 @@ from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_p
 from colpitts_bringup.summary import summarize
 from colpitts_graph.container import ComponentError, load_node_class, main
 from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
+from colpitts_graph.topics import RECORDER_NODE
 
 RING = ("colpitts_master", "colpitts_slave", "backstepping_controller")
 
@@ -167,6 +168,20 @@ def test_a_namespaced_run_puts_every_process_its_parameters_and_the_users_in_the
         assert spec.args[start + 1 : start + 5] == in_namespace, spec
     root = node_specs(RunConfig(record_dir=str(tmp_path / "bag2")), params_files=[ours])
     assert not any("__ns:=" in arg for spec in root for arg in spec.args)
+
+
+def test_the_bag_split_options_go_to_the_recorder_and_need_record(tmp_path):
+    bag = str(tmp_path / "bag")
+    config = RunConfig(record_dir=bag, max_bag_size=10**6, max_bag_duration=60.0, namespace="run_a")
+    [recorder] = [spec for spec in node_specs(config, params_files=[]) if spec.name == RECORDER_NODE]
+    split = ("--max-bag-size", "1000000", "--max-bag-duration", "60.0")
+    assert recorder.args == (bag, *split, "--ros-args", "-r", "__ns:=/run_a", "-r", "/clock:=/run_a/clock")
+    [plain] = [spec for spec in node_specs(RunConfig(record_dir=bag), params_files=[]) if spec.name == RECORDER_NODE]
+    assert plain.args == (bag,)
+    with pytest.raises(ValueError, match="--max-bag-size and --max-bag-duration need --record"):
+        RunConfig(max_bag_duration=5.0)
+    with pytest.raises(ValueError, match="--max-bag-size must be >= 0"):
+        RunConfig(record_dir=bag, max_bag_size=-1)
 
 
 @pytest.mark.parametrize(("namespace", "message"), [("run a", "is not a ROS namespace"), ("/a//b", "namespace")])

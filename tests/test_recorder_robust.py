@@ -23,6 +23,7 @@ from rosgraph_msgs.msg import Clock
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.commands import info
 from colpitts_analysis.text import format_info
+from colpitts_bringup.command_line import parse_args
 from colpitts_msgs.msg import OscillatorState
 from colpitts_recorder import cli, free_space
 from colpitts_recorder.bag_writer import BagWriter, BagWriterError
@@ -168,6 +169,12 @@ def test_the_recorder_refuses_a_low_disk_before_and_stops_cleanly_during(tmp_pat
     assert "has 1.0 MiB free" in lines[-1]
     assert "Traceback" not in "".join(lines)
     assert "has 1.0 MiB free" in read_metadata(tmp_path / "during").custom_data["stopped_early"]
+
+
+def test_the_launcher_refuses_to_record_onto_a_low_disk(tmp_path, monkeypatch):
+    monkeypatch.setattr(free_space.os, "statvfs", _statvfs(lambda: 2**20))
+    with pytest.raises(ValueError, match=r"^--record: not recording: the disk of .* has 1\.0 MiB free"):
+        parse_args(["--record", str(tmp_path / "bag")])
 
 
 def _wait_for(process: subprocess.Popen, reached) -> None:

@@ -24,6 +24,7 @@ from colpitts_core.cli_support import (
 from colpitts_core.condition_options import add_condition_options, with_conditions
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
+from colpitts_recorder.cli import add_split_options
 
 PROG = "colpitts_bringup"
 
@@ -72,6 +73,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         "that graphs on one domain do not hear each other (default: the root namespace)",
     )
     parser.add_argument("--record", metavar="DIR", help="record a bag into DIR (colpitts_recorder)")
+    add_split_options(parser)
     parser.add_argument(
         "--foxglove",
         type=int,
@@ -136,12 +138,15 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         if not recorder_available():
             raise ValueError("--record needs the colpitts_recorder package (python -m colpitts_recorder), not found")
         from colpitts_recorder.bag_writer import BagWriterError, check_new_bag_directory
+        from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE, low_space
 
         try:  # before any process starts, not after every node was spawned
             check_new_bag_directory(args.record)
         except BagWriterError as error:
             raise ValueError(f"--record: {error}") from None
         check_writable(args.record, what="--record")
+        if (low := low_space(args.record, DEFAULT_MIN_FREE_SPACE)) is not None:
+            raise ValueError(f"--record: not recording: {low}")
     if args.foxglove is None and (args.foxglove_host, args.foxglove_rate) != (None, None):
         raise ValueError("--foxglove-host and --foxglove-rate need --foxglove")
     config = RunConfig(
@@ -157,6 +162,8 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         namespace=args.namespace,
         params_file=args.params,
         record_dir=args.record,
+        max_bag_size=args.max_bag_size,
+        max_bag_duration=args.max_bag_duration,
         foxglove_port=args.foxglove,
         foxglove_host=args.foxglove_host or DEFAULT_HOST,
         foxglove_rate_hz=DEFAULT_RATE_HZ if args.foxglove_rate is None else args.foxglove_rate,

@@ -9,6 +9,7 @@ from rclpy.exceptions import NameValidationException
 from rclpy.validate_namespace import validate_namespace
 
 from colpitts_bringup.params_file import check_params_file
+from colpitts_core.checks import integer, is_finite_real
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.scenario import Scenario
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_RATE_HZ
@@ -50,6 +51,8 @@ class RunConfig:
     namespace: str = "/"
     params_file: str | None = None
     record_dir: str | None = None
+    max_bag_size: int = 0  # bytes per .mcap of the bag before it splits; 0: never
+    max_bag_duration: float = 0.0  # s of log time per .mcap of the bag before it splits; 0: never
     foxglove_port: int | None = None  # None: no live view
     foxglove_host: str = DEFAULT_HOST
     foxglove_rate_hz: float = DEFAULT_RATE_HZ
@@ -78,6 +81,11 @@ class RunConfig:
             raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
         if not 0 < self.foxglove_rate_hz < float("inf"):
             raise ValueError(f"--foxglove-rate must be > 0 messages per second, got {self.foxglove_rate_hz!r}")
+        if (self.max_bag_size or self.max_bag_duration) and self.record_dir is None:
+            raise ValueError("--max-bag-size and --max-bag-duration need --record")
+        if not (is_finite_real(self.max_bag_duration) and self.max_bag_duration >= 0):
+            raise ValueError(f"--max-bag-duration must be >= 0 s, got {self.max_bag_duration!r}")
+        integer("--max-bag-size", self.max_bag_size, minimum=0)
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:

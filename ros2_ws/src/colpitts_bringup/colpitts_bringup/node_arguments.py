@@ -32,6 +32,7 @@ from colpitts_graph.topics import (
     absolute_name,
     namespace_arguments,
 )
+from colpitts_recorder.cli import split_arguments
 
 CONTAINER = "colpitts_container"
 # Each ring node: the package run with ``python -m`` in the separate layout, the class the container loads.
@@ -114,6 +115,7 @@ def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeS
         )
         specs.append(NodeSpec(FOXGLOVE_NODE, "colpitts_foxglove", bridge_args, nodes=(FOXGLOVE_NODE,)))
     if config.record_dir is not None:
-        recorder_args = (config.record_dir, "--ros-args", *in_namespace) if in_namespace else (config.record_dir,)
+        recorder_args = (config.record_dir, *split_arguments(config.max_bag_size, config.max_bag_duration))
+        recorder_args += ("--ros-args", *in_namespace) if in_namespace else ()
         specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, nodes=(RECORDER_NODE,)))
     return specs

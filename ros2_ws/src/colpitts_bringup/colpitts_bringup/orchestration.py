@@ -50,6 +50,7 @@ from colpitts_graph.topics import (
     SUPERVISOR_NODE,
     absolute_name,
 )
+from colpitts_recorder.metadata import stopped_early
 
 CONNECT_TIMEOUT_S = 60.0
 STALL_TIMEOUT_S = 10.0
@@ -153,8 +154,17 @@ class RunDriver:
         dead = first_dead(self.processes)
         if dead is not None and dead.exit_status() == BAD_PARAMETER_EXIT_STATUS:
             raise ParametersRefusedError(f"{dead.spec.label} refused its parameters (its line above says why)")
+        if dead is not None and (reason := self.recording_stopped(dead)) is not None:
+            raise RunError(f"{dead.spec.label} stopped recording: {reason}")
         if dead is not None:
             raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+
+    def recording_stopped(self, process: NodeProcess) -> str | None:
+        """Why the recorder ``process`` stopped recording before it was asked to (low disk space: the bag says,
+        in its ``custom_data``), or None."""
+        if process.name != RECORDER_NODE or self.config.record_dir is None:
+            return None
+        return stopped_early(self.config.record_dir)
 
     def discovery_over(self) -> bool:
         """DomainInUseError on another graph's nodes; whether the discovery window (``--discovery-window``) is
@@ -370,9 +380,13 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
             rclpy.try_shutdown()
         if status != 0:
             return LaunchResult(status, error=error)
-        failed = {p.spec.label: stopped[p.name] for p in processes if stopped[p.name] != 0}
+        failed = [p for p in processes if stopped[p.name] != 0]
         if failed:
-            ended = "; ".join(f"{label} ended with {describe_status(code)}" for label, code in failed.items())
+            ended = "; ".join(
+                f"{p.spec.label} ended with {describe_status(stopped[p.name])}"
+                + (f" (stopped recording: {reason})" if (reason := driver.recording_stopped(p)) else "")
+                for p in failed
+            )
             return LaunchResult(RUN_FAILED, error=ended)
         scenario = config.scenario
         try:
