@@ -15,6 +15,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+from mcap.reader import make_reader
 from mcap.writer import Writer
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -88,11 +89,13 @@ def test_a_clock_with_a_negative_second_or_a_stamp_past_a_second_leaves_the_bag_
     node._on_message("/clock", _clock(2), INFO)
     node._on_message("/clock", _clock(-1), INFO)  # a valid Clock; not a valid log time (MCAP: uint64 ns)
     node._on_message("/master/state", _state(0, 5, 2_000_000_000), INFO)  # nanosec of 2 s
-    node._on_message("/clock", _clock(4), INFO)
+    node._on_message("/clock", _clock(4), {**INFO, "source_timestamp": -7})  # a publisher's clock before 1970
     got = _finish(node, writer)
     assert (writer.bag_dir / "metadata.yaml").is_file()
     assert [t for t, _ in got["/clock"]] == [2 * 10**9, 2 * 10**9, 4 * 10**9]  # the bad one at the latest valid
     assert [t for t, _ in got["/master/state"]] == [2 * 10**9]
+    with open(writer.path, "rb") as stream:  # the publish time of the last: the reception time instead
+        assert [m.publish_time for _, _, m in make_reader(stream).iter_messages()][-1] == INFO["received_timestamp"]
     assert json.loads(read_metadata(writer.bag_dir).custom_data["unplaced"]) == {"/clock": 1, "/master/state": 1}
 
 

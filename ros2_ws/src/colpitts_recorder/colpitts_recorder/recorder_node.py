@@ -175,11 +175,12 @@ class Recorder(Node):
             self._add_channel(topic)
             self._check_first_sequence(topic, info.get("publication_sequence_number", 0))
         sequence = info.get("publication_sequence_number", 0)
+        published = info["source_timestamp"]  # the publisher's clock: this node's own if it is not a time MCAP holds
         self._writer.write(
             topic,
             data,
             log_time_ns=self._log_time(topic, data, info),
-            publish_time_ns=info["source_timestamp"],
+            publish_time_ns=published if 0 <= published < 2**64 else info["received_timestamp"],
             sequence=0 if sequence == _SEQUENCE_UNSUPPORTED else sequence % 2**32,
         )
 
