@@ -149,6 +149,7 @@ def test_a_low_disk_stops_the_recording_with_one_line_naming_the_disk(recorder, 
     got = _finish(node, writer)
     assert len(got["/clock"]) == 1
     assert read_metadata(writer.bag_dir).custom_data["stopped_early"] == node.stop_reason
+    assert info(open_bag(writer.bag_dir))["incomplete"] == [f"the recorder stopped early: {node.stop_reason}"]
 
 
 def test_the_recorder_refuses_a_low_disk_before_and_stops_cleanly_during(tmp_path, monkeypatch, capsys):

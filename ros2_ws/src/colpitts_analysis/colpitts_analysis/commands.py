@@ -55,16 +55,17 @@ def recording(bag: Bag) -> dict[str, Any]:
     }
 
 
-def incomplete(bag: Bag, run: BagRun) -> list[str]:
-    """Why the bag holds less of the run than the run stated: an early stop of the recorder, states that do not
-    cover steps 0..N of the master's ``steps`` N (run_parameters), control inputs missing of U_0..U_{N-1}."""
+def incomplete(bag: Bag, run: BagRun | None) -> list[str]:
+    """Why the bag holds less of the run than the run stated: an early stop of the recorder, and for a
+    synchronisation run states that do not cover steps 0..N of the master's ``steps`` N (run_parameters) and
+    control inputs missing of U_0..U_{N-1}."""
     reasons = []
     stopped = bag.metadata.custom_data.get(STOPPED_EARLY_KEY)
     if stopped:
         reasons.append(f"the recorder stopped early: {stopped}")
-    n = run.stated_steps
-    if n is None:
+    if run is None or run.stated_steps is None:
         return reasons
+    n = run.stated_steps
     first, last = run.first_step, run.first_step + run.n_steps
     master = graph_topic(bag, MASTER_NODE)
     if first > 0 or last < n:
@@ -114,7 +115,7 @@ def info(bag: Bag) -> dict[str, Any]:
         "size_bytes": bag.size_bytes,
         "damaged": bag.damaged or None,
         "recording": recording(bag),
-        "incomplete": (incomplete(bag, run) or None) if run is not None else None,
+        "incomplete": incomplete(bag, run) or None,
         "ros_distro": bag.metadata.ros_distro,
         "start_ns": bag.start_ns,
         "duration_s": duration_s,
