@@ -34,6 +34,7 @@ pytestmark = pytest.mark.ros
 N = 400  # steps; 4 messages each
 CONTROL_TOPIC = "/controller/u"
 TOPICS = ("/clock", "/master/state", "/slave/state", CONTROL_TOPIC)
+SHORT = b"\x00\x01\x00\x00"  # a CDR header and nothing else
 
 
 class Feeder(Node):
@@ -52,8 +53,8 @@ class Feeder(Node):
         self.sync_error = self.create_publisher(SyncError, "/sync_error", RING_QOS)
         self.ready = self.create_client(Trigger, f"/{RECORDER_NODE}/ready")
 
-    def publish_run(self, n: int) -> None:
-        for k in range(n):
+    def publish_run(self, n: int, first: int = 0) -> None:
+        for k in range(first, first + n):
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(k * 1_000_000, 10**9)
             self.pubs["/clock"].publish(clock)
@@ -61,7 +62,7 @@ class Feeder(Node):
                 msg = OscillatorState(step=k, t=k * 1e-3, x=x * k, y=0.5, z=0.25)
                 msg.header.stamp = clock.clock
                 self.pubs[topic].publish(msg)
-            control = ControlInput(step=k, t=k * 1e-3, u=0.1 * k, enabled=k >= n // 2, k1=0.0, k3=2.5)
+            control = ControlInput(step=k, t=k * 1e-3, u=0.1 * k, enabled=k >= N // 2, k1=0.0, k3=2.5)
             control.header.stamp = clock.clock
             self.pubs[CONTROL_TOPIC].publish(control)
         for publisher in self.pubs.values():
@@ -123,9 +124,13 @@ def _stop(process: subprocess.Popen, signum: int) -> tuple[int, str]:
 def recorded(ros, tmp_path_factory):
     bag = tmp_path_factory.mktemp("rec") / "run"
     process = _start_recorder(bag, ros)
-    ros[0].publish_run(N)
+    node = ros[0]
+    node.publish_run(N // 2)
+    node.sync_error.publish(SHORT)  # rclpy's raw publish: serialized bytes that are no SyncError
+    node.publish_run(N - N // 2, first=N // 2)
+    assert node.sync_error.wait_for_all_acked(Duration(seconds=20))
     code, err = _stop(process, signal.SIGINT)
-    assert code == 0, err
+    assert code == 0 and "Traceback" not in err, err
     return bag
 
 
@@ -274,17 +279,13 @@ def test_play_into_a_subscriber(ros, recorded):
     assert json.loads(out)["sent"] == {"/master/state": N, CONTROL_TOPIC: N, "/clock": N}
 
 
-def test_a_four_byte_message_on_sync_error_is_recorded_as_it_came(ros, tmp_path):
-    node, _ = ros
-    process = _start_recorder(tmp_path / "raw", ros)
-    node.publish_run(5)
-    node.sync_error.publish(b"\x00\x01\x00\x00")  # rclpy's raw publish: serialized bytes of no SyncError
-    assert node.sync_error.wait_for_all_acked(Duration(seconds=20))
-    code, err = _stop(process, signal.SIGINT)
-    assert code == 0 and "Traceback" not in err, err  # was: a struct.error traceback, exit 1, a bag cut short
-    metadata = read_metadata(tmp_path / "raw")
+def test_a_four_byte_message_on_sync_error_is_recorded_as_it_came(recorded):
+    # The recording of the fixture got one raw publish of 4 bytes on /sync_error amid the run: before, the recorder
+    # died of it (struct.error, exit 1, a bag cut short); every test of that bag holds with it.
+    metadata = read_metadata(recorded)
     assert {t.name: t.message_count for t in metadata.topics}["/sync_error"] == 1
     assert json.loads(metadata.custom_data["unplaced"]) == {"/sync_error": 1}
-    with AnyReader([tmp_path / "raw"]) as reader:
+    with AnyReader([recorded]) as reader:
         [(log_time, raw)] = [(t, bytes(raw)) for c, t, raw in reader.messages() if c.topic == "/sync_error"]
-    assert raw == b"\x00\x01\x00\x00" and log_time == 4 * 10**6  # at the latest /clock: step 4's
+    assert raw == SHORT
+    assert log_time in {k * 10**6 for k in range(N)}  # at the latest /clock the recorder had taken
