@@ -22,8 +22,8 @@ from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 
 from colpitts_analysis.bag import open_bag
-from colpitts_analysis.commands import info
-from colpitts_analysis.text import format_info
+from colpitts_analysis.commands import export, info
+from colpitts_analysis.text import format_export, format_info
 from colpitts_bringup.command_line import parse_args
 from colpitts_msgs.msg import OscillatorState
 from colpitts_recorder import cli, free_space
@@ -82,6 +82,9 @@ def test_a_four_byte_message_is_stored_as_it_came_logged_at_the_clock_and_counte
     data = info(open_bag(writer.bag_dir))
     assert data["recording"]["unplaced"] == {"/sync_error": 1}
     assert "UNPLACED: 1 message(s) on /sync_error without a valid time" in format_info(data)
+    exported = export(open_bag(writer.bag_dir), writer.bag_dir.parent / "csv")  # was: exit 2, "does not decode"
+    assert exported["undecodable"] == {"/sync_error": 1} and exported["files"]["/master/state"]["rows"] == 1
+    assert "/sync_error                 1 message(s) that do not decode" in format_export(exported)
 
 
 def test_a_clock_with_a_negative_second_or_a_stamp_past_a_second_leaves_the_bag_finished(recorder):

@@ -40,6 +40,10 @@ class BagError(ValueError):
     """Not a bag, or a bag that cannot be used; the message is one line."""
 
 
+class UndecodableMessageError(BagError):
+    """One message's bytes do not decode as its topic's type (a malformed message, stored as it came)."""
+
+
 @dataclass(frozen=True)
 class TopicSummary:
     """One topic as the ``.mcap`` holds it."""
@@ -145,11 +149,22 @@ class Bag:
             if salvage.lost_chunks or not salvage.complete:
                 raise BagError(self._corruption(path, None))
 
-    def decoded(self, topics: str | Iterable[str]) -> Iterator[tuple[RawMessage, Any]]:
-        """``(raw, decoded message)`` of ``topics`` in one pass; ``BagError`` if a type cannot be decoded."""
+    def decoded(
+        self, topics: str | Iterable[str], *, undecodable: dict[str, int] | None = None
+    ) -> Iterator[tuple[RawMessage, Any]]:
+        """``(raw, decoded message)`` of ``topics`` in one pass; ``BagError`` if a type cannot be decoded, or if a
+        message does not decode as its type (``UndecodableMessageError``) unless ``undecodable`` is given: then
+        such messages are skipped and counted there per topic."""
         for raw in self.messages([topics] if isinstance(topics, str) else topics):
             decode = self._decoders.get(raw.topic) or self._decoder(raw.topic)
-            yield raw, decode(raw.data)
+            try:
+                message = decode(raw.data)
+            except UndecodableMessageError:
+                if undecodable is None:
+                    raise
+                undecodable[raw.topic] = undecodable.get(raw.topic, 0) + 1
+                continue
+            yield raw, message
 
     def require_type(self, topic: str, type_name: str) -> None:
         """``BagError`` unless ``topic`` is in the bag with type ``type_name``."""
@@ -173,7 +188,9 @@ class Bag:
             try:
                 return decoder(data)
             except Exception as error:
-                raise BagError(f"{self.path}: a message on {topic} does not decode as {schema.name}: {error}") from None
+                raise UndecodableMessageError(
+                    f"{self.path}: a message on {topic} does not decode as {schema.name}: {error}"
+                ) from None
 
         self._decoders[topic] = decode
         return decode

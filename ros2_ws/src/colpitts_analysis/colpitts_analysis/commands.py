@@ -208,7 +208,9 @@ def csv_name(topic: str) -> str:
 def export(bag: Bag, out_dir: Path, *, overwrite: bool = False) -> dict[str, Any]:
     """One CSV per topic with messages: log_time_ns, publish_time_ns, then the fields (nested as a.b).
 
-    An existing CSV of the same name is an error unless ``overwrite``, checked before anything is written.
+    An existing CSV of the same name is an error unless ``overwrite``, checked before anything is written. A
+    message that does not decode as its topic's type (the recorder stores what came) is left out and counted in
+    ``undecodable``.
     """
     topics = sorted(t for t, s in bag.topics.items() if s.count)
     paths = {topic: out_dir / csv_name(topic) for topic in topics}
@@ -217,12 +219,12 @@ def export(bag: Bag, out_dir: Path, *, overwrite: bool = False) -> dict[str, Any
         raise BagError(f"{existing[0]} exists; not overwriting (--force overwrites)")
     bag.verify()  # a corrupt chunk is found before any CSV is written
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = {}
+    files, undecodable = {}, {}
     for topic, path in paths.items():
         with open(path, "w", newline="", encoding="utf-8") as stream:
             writer = None
             count = 0
-            for raw, message in bag.decoded(topic):
+            for raw, message in bag.decoded(topic, undecodable=undecodable):
                 row: dict[str, Any] = {"log_time_ns": raw.log_time_ns, "publish_time_ns": raw.publish_time_ns}
                 _flatten(message, "", row)
                 if writer is None:
@@ -233,4 +235,4 @@ def export(bag: Bag, out_dir: Path, *, overwrite: bool = False) -> dict[str, Any
         files[topic] = {"path": str(path), "rows": count}
     if not files:
         raise BagError(f"{bag.path}: no messages to export")
-    return {"bag": str(bag.path), "damaged": bag.damaged or None, "files": files}
+    return {"bag": str(bag.path), "damaged": bag.damaged or None, "files": files, "undecodable": undecodable or None}

@@ -117,6 +117,10 @@ def format_export(data: dict[str, Any]) -> str:
     """``export`` as text."""
     lines = [f"bag           {data['bag']}", *_damaged(data)]
     lines += [f"{topic:<20} {f['rows']:>8} rows -> {f['path']}" for topic, f in data["files"].items()]
+    lines += [
+        f"{topic:<20} {n:>8} message(s) that do not decode as the topic's type: not exported"
+        for topic, n in (data["undecodable"] or {}).items()
+    ]
     return "\n".join(lines)
 
 
