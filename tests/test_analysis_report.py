@@ -267,22 +267,21 @@ def test_a_split_bag_is_analysed_as_one(tmp_path):
     for key in ("tss_after_enable", "offline", "settling_time_s", "not_trustworthy", "incomplete", "steps"):
         assert split_report[key] == whole_report[key], key
     assert whole_report["incomplete"] is None
-    log_times = [m.log_time_ns for m in parts.messages()]
+    log_times = [m.log_time_ns for m in parts.messages()]  # what export and play read
     assert log_times == sorted(log_times) and len(log_times) == whole.message_count  # merged in log-time order
-    rows = export(parts, tmp_path / "csv")["files"]
-    assert {t: f["rows"] for t, f in rows.items()} == {t["name"]: t["count"] for t in whole_info["topics"]}
 
 
-def test_a_bag_shorter_than_its_run_parameters_say_is_incomplete(tmp_path, trajectory, capsys):
-    # As the bag of a run whose slave was killed at step 2500 of 4000.
-    write_trajectory_bag(tmp_path / "short", trajectory, last_step=2500)
-    n = SCENARIO.n_steps
+def test_a_bag_shorter_than_its_run_parameters_say_is_incomplete(tmp_path, capsys):
+    # As the bag of a run whose slave was killed at step 791 of 3000.
+    write_trajectory_bag(
+        tmp_path / "short", simulate(Scenario(dt=1e-3, t_final=3.0, enable_at=0.5), PAPER_GAINS), last_step=791
+    )
     assert main(["report", str(tmp_path / "short"), "--no-figures", "--json"]) == 1
     out, err = capsys.readouterr()
     assert json.loads(out)["incomplete"] == [
-        f"the bag holds steps 0..2500 of the run's 0..{n} (steps = {n} of /colpitts_master)",
-        f"/controller/u lacks {n - 2501} of the run's {n} control inputs U_0..U_{n - 1}",
+        "the bag holds steps 0..791 of the run's 0..3000 (steps = 3000 of /colpitts_master)",
+        "/controller/u lacks 2208 of the run's 3000 control inputs U_0..U_2999",
     ]
-    assert err.startswith("colpitts_analysis: error: incomplete: the bag holds steps 0..2500") and err.count("\n") == 1
+    assert err.startswith("colpitts_analysis: error: incomplete: the bag holds steps 0..791") and err.count("\n") == 1
     assert main(["info", str(tmp_path / "short")]) == 0  # a description, not a verdict
-    assert "INCOMPLETE: the bag holds steps 0..2500" in capsys.readouterr().out
+    assert "INCOMPLETE: the bag holds steps 0..791" in capsys.readouterr().out

@@ -192,9 +192,7 @@ def _wait_for(process: subprocess.Popen, reached) -> None:
         time.sleep(0.002)
 
 
-# numpy: loaded while rclpy is imported, before the recorder's own signal handling; the .mcap: opened after it.
-@pytest.mark.parametrize("stage", ["importing", "bag opened"])
-def test_ctrl_c_at_start_up_is_one_line_not_a_traceback(tmp_path, stage):
+def test_ctrl_c_while_the_recorder_imports_is_one_line_not_a_traceback(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "colpitts_recorder", str(tmp_path / "bag")],
         stdout=subprocess.PIPE,
@@ -202,18 +200,12 @@ def test_ctrl_c_at_start_up_is_one_line_not_a_traceback(tmp_path, stage):
         text=True,
     )
     try:
-        if stage == "importing":
-            maps = Path(f"/proc/{process.pid}/maps")
-            _wait_for(process, lambda: "numpy" in maps.read_text())
-        else:
-            _wait_for(process, (tmp_path / "bag" / "bag_0.mcap").exists)
+        # numpy is loaded while rclpy is imported: before the recorder's own handling (SIGINT in test_recorder_record).
+        maps = Path(f"/proc/{process.pid}/maps")
+        _wait_for(process, lambda: "numpy" in maps.read_text())
         process.send_signal(signal.SIGINT)
         _, err = process.communicate(timeout=60)
     finally:
         process.kill()
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    if stage == "importing":
-        assert process.returncode == 130 and err.strip().splitlines() == ["colpitts_recorder: interrupted"]
-    else:  # the recorder's own handling: the bag is finished
-        assert process.returncode == 0, err
-        assert read_metadata(tmp_path / "bag").message_count == 0
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err  # was: a KeyboardInterrupt traceback
+    assert process.returncode == 130 and err.strip().splitlines() == ["colpitts_recorder: interrupted"]
