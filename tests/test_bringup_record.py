@@ -17,8 +17,9 @@ from rosbags.highlevel import AnyReader
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.commands import report
 from colpitts_analysis.run import extract_run
+from colpitts_core.cli_support import free_bytes
 from colpitts_core.cost import tss
-from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE, free_space
+from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE
 from colpitts_recorder.metadata import read_metadata
 
 pytestmark = pytest.mark.ros
@@ -109,7 +110,7 @@ def nearly_full_disk(tmp_path):
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
     try:
-        (disk / "filler").write_bytes(b"\0" * (free_space(disk) - DEFAULT_MIN_FREE_SPACE - 100 * 1024))
+        (disk / "filler").write_bytes(b"\0" * (free_bytes(disk) - DEFAULT_MIN_FREE_SPACE - 100 * 1024))
         yield disk
     finally:
         subprocess.run(["umount", str(disk)], check=True)

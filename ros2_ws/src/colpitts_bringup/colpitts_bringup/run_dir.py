@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from colpitts_bringup.run_logs import LOG_RECORDS
+from colpitts_core.cli_support import free_bytes
 
 RUN_DIR_PREFIX = "colpitts_run_"
 _RUN_DIR_NAME = re.compile(rf"{RUN_DIR_PREFIX}(\d+)_")
@@ -23,12 +24,6 @@ MARGIN_BYTES = 1 << 20  # the parameter files, a block per log written ahead, th
 
 class RunDirectoryError(Exception):
     """The run's temporary directory cannot hold the run (a full disk); the message names it and its free space."""
-
-
-def free_bytes(path: Path) -> int:
-    """Bytes free for an unprivileged writer on the filesystem of ``path``."""
-    stats = os.statvfs(path)
-    return stats.f_bavail * stats.f_frsize
 
 
 def disk_message(path: Path, error: OSError | None = None) -> str:

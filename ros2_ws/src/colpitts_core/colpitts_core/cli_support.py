@@ -148,6 +148,16 @@ def check_writable(path: str | Path, *, what: str) -> None:
         raise ValueError(f"{what}: cannot write {path}: {error.strerror}") from None
 
 
+def free_bytes(path: str | Path) -> int:
+    """Bytes free for an unprivileged writer (``statvfs``'s f_bavail) on the filesystem of ``path``, or of its
+    nearest existing directory (an output may not exist yet)."""
+    path = Path(path).absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    stats = os.statvfs(path)
+    return stats.f_bavail * stats.f_frsize
+
+
 def run_main(
     main: Callable[[Sequence[str] | None], int],
     argv: Sequence[str] | None,

@@ -9,35 +9,23 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from colpitts_core.cli_support import free_bytes
+
 DEFAULT_MIN_FREE_SPACE = 64 * 2**20  # bytes; the summary of a day-long unsplit file is ~35 MB (~100 B per chunk)
 
 
-def _existing(path: Path) -> Path:
-    """``path`` or its nearest existing ancestor (a bag directory may not exist yet)."""
-    path = path.absolute()
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
 def mount_point(path: Path | str) -> Path:
-    """The mount point of the file system holding ``path``."""
-    path = _existing(Path(path))
+    """The mount point of the filesystem holding ``path`` (or its nearest existing directory)."""
+    path = Path(path).absolute()
     while not os.path.ismount(path):
         path = path.parent
     return path
 
 
-def free_space(path: Path | str) -> int:
-    """Bytes free for an unprivileged writer (``statvfs``'s f_bavail) on the file system holding ``path``."""
-    stats = os.statvfs(_existing(Path(path)))
-    return stats.f_bavail * stats.f_frsize
-
-
 def low_space(path: Path | str, minimum: int) -> str | None:
     """Why ``path`` cannot take more of a bag (the disk, its free space, the margin), or None if it has more than
     ``minimum`` bytes free."""
-    free = free_space(path)
+    free = free_bytes(path)
     if free >= minimum:
         return None
     return (
