@@ -10,22 +10,24 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pytest
 import rclpy
-from foxglove_client import foxglove_client, receive, subscribe
+from foxglove_client import Received, foxglove_client, receive, subscribe
 from mcap_ros2.reader import read_ros2_messages
 from node_processes import PRIVATE_DOMAIN
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rosgraph_msgs.msg import Clock
 
 from colpitts_bringup import launcher
 from colpitts_core.cli_support import run_main
-from colpitts_foxglove.bridge_node import FoxgloveBridge
+from colpitts_foxglove.bridge_node import AHEAD, UNREADABLE, FoxgloveBridge
 from colpitts_graph.node_support import set_stamp
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import RECORDED_TOPICS, RING_QOS, VIEWED_TOPICS, absolute_name
+from colpitts_graph.topics import CLOCK_TOPIC, CLOCK_TYPE, RECORDED_TOPICS, RING_QOS, VIEWED_TOPICS, absolute_name
 from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
 from colpitts_recorder.message_definitions import message_class, message_definition
 from colpitts_recorder.metadata import read_metadata
@@ -35,6 +37,7 @@ pytestmark = pytest.mark.ros
 LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove" / "colpitts.json"
 TIMEOUT_S = 30.0
 VIEWED = {absolute_name(topic): type_name for topic, type_name in VIEWED_TOPICS.items()}
+CLOCK = CLOCK_TOPIC
 
 
 def _stamp_ns(message) -> int:
@@ -42,8 +45,11 @@ def _stamp_ns(message) -> int:
 
 
 @pytest.fixture
-def bridge() -> Iterator[tuple[FoxgloveBridge, Node]]:
-    rclpy.init(args=["--ros-args", "-p", "port:=0", "-p", "forward_rate_hz:=100.0"])
+def bridge(request: pytest.FixtureRequest) -> Iterator[tuple[FoxgloveBridge, Node]]:
+    """The bridge in this process (port 0, 100 Hz, and the parameters a test gives as its ``param``) and a node
+    of the test's own."""
+    parameters = {"port": 0, "forward_rate_hz": 100.0, **getattr(request, "param", {})}
+    rclpy.init(args=["--ros-args", *(a for name, value in parameters.items() for a in ("-p", f"{name}:={value}"))])
     node, feeder = FoxgloveBridge(), Node("foxglove_feeder")
     try:
         yield node, feeder
@@ -53,8 +59,12 @@ def bridge() -> Iterator[tuple[FoxgloveBridge, Node]]:
         rclpy.try_shutdown()
 
 
-def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError:
-    """Step k of ``topic`` at h, stamped with t_k, with a value that names its step."""
+def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError | Clock:
+    """Step k of ``topic`` at h, stamped with t_k, with a value that names its step (/clock: t_k)."""
+    if topic == CLOCK:
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(round(k * h * 1e9), 10**9)
+        return message
     if topic == "/controller/u":
         message = ControlInput(step=k, t=k * h, u=0.5 * k)
     elif topic == "/sync_error":
@@ -65,6 +75,40 @@ def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | S
     return message
 
 
+def _matched_publishers(node: FoxgloveBridge, feeder: Node) -> dict[str, Publisher]:
+    """The feeder's publishers of /clock and the viewed topics, once the bridge's subscriptions matched them and
+    every channel has a client subscribed."""
+    types = {CLOCK: CLOCK_TYPE, **VIEWED}
+    publishers = {t: feeder.create_publisher(message_class(n), t, RING_QOS) for t, n in types.items()}
+    deadline = time.monotonic() + TIMEOUT_S
+    while not all(f.channel.has_sinks() for f in node.forwarders.values()) or not all(
+        p.get_subscription_count() for p in publishers.values()
+    ):
+        assert time.monotonic() < deadline, "the client's subscriptions or the bridge's did not match"
+        time.sleep(0.01)
+    return publishers
+
+
+def _feed(node: FoxgloveBridge, publishers: dict[str, Publisher], messages: Iterable[tuple[str, object]]) -> None:
+    """Publish (topic, message or serialized bytes) in order, the bridge spinning after every 200."""
+    spinner = Spinner([node])
+    try:
+        for i, (topic, message) in enumerate(messages):
+            publishers[topic].publish(message)
+            if i % 200 == 199:
+                spinner.spin_once(0.0)
+        spinner.spin_once(0.0)
+    finally:
+        spinner.close()
+
+
+def _steps(received: list[Received]) -> dict[str, list[int]]:
+    steps = defaultdict(list)
+    for r in received:
+        steps[r.topic].append(r.message.step)
+    return steps
+
+
 def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_messages(bridge):
     node, feeder = bridge
     with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
@@ -73,22 +117,9 @@ def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_mess
             assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg")
             assert channel["schema"] == message_definition(channel["schemaName"]).text  # the full text, as in bags
         subscribe(client, channels)
-        publishers = {t: feeder.create_publisher(message_class(n), t, RING_QOS) for t, n in VIEWED.items()}
-        deadline = time.monotonic() + TIMEOUT_S
-        while not all(f.channel.has_sinks() for f in node.forwarders.values()) or not all(
-            p.get_subscription_count() for p in publishers.values()
-        ):
-            assert time.monotonic() < deadline, "the client's subscriptions or the bridge's did not match"
-            time.sleep(0.01)
-        spinner = Spinner([node])
+        publishers = _matched_publishers(node, feeder)
         h, n = 1e-3, 1000  # 1 kHz for a second of sim time, forwarded at 100 Hz
-        for k in range(n):
-            for topic, publisher in publishers.items():
-                publisher.publish(_message(topic, k, h))
-            if k % 100 == 99:
-                spinner.spin_once(0.0)
-        spinner.spin_once(0.0)
-        spinner.close()
+        _feed(node, publishers, ((t, _message(t, k, h)) for k in range(n) for t in (CLOCK, *VIEWED)))
         received = receive(client, channels, quiet_s=1.0)
     by_topic = defaultdict(list)
     for r in received:
@@ -99,6 +130,50 @@ def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_mess
         assert [m.step for m in messages] == list(range(0, n, 10)), topic  # the first of every 10 ms of sim time
     assert [m.x for m in by_topic["/master/state"]] == [float(k) for k in range(0, n, 10)]
     assert [m.e1 for m in by_topic["/sync_error"]] == [-float(k) for k in range(0, n, 10)]
+
+
+def test_a_message_whose_stamp_cannot_be_read_is_counted_and_logged_once_and_the_view_goes_on(bridge, capfd):
+    node, feeder = bridge
+    h, n = 1e-3, 200
+    negative = _message("/sync_error", 0, h)
+    negative.header.stamp.sec = -1
+    unreadable = {50: b"\x00\x01\x00\x00", 120: negative}  # 4 bytes, as in the issue; a stamp before 1970
+    with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
+        subscribe(client, channels)
+        publishers = _matched_publishers(node, feeder)
+        messages = []
+        for k in range(n):
+            messages += [(CLOCK, _message(CLOCK, k, h)), ("/sync_error", _message("/sync_error", k, h))]
+            if k in unreadable:
+                messages.append(("/sync_error", unreadable[k]))
+        _feed(node, publishers, messages)
+        received = receive(client, channels, quiet_s=1.0)
+    assert _steps(received) == {"/sync_error": list(range(0, n, 10))}
+    assert node.forwarders["/sync_error"].skipped == {UNREADABLE: 2}
+    logged = capfd.readouterr().err
+    assert logged.count(UNREADABLE) == 1, logged
+    assert "/sync_error: a message with no readable stamp (4 bytes) is not forwarded" in logged
+
+
+def test_messages_stamped_far_ahead_of_the_clock_do_not_stop_the_channel_nor_does_a_clock_gone_back(bridge):
+    node, feeder = bridge
+    h, n = 2e-3, 1500  # 3 s of sim time at 500 Hz, forwarded at 100 Hz: every 5th step
+    absurd = _message("/sync_error", 0, h)
+    absurd.header.stamp.sec = 2**31 - 1
+    with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
+        subscribe(client, channels)
+        publishers = _matched_publishers(node, feeder)
+        messages = []
+        for k in range(n):
+            messages += [(CLOCK, _message(CLOCK, k, h)), ("/sync_error", _message("/sync_error", k, h))]
+            if k in (100, 101, 102):  # three, as in the issue
+                messages.append(("/sync_error", absurd))
+        _feed(node, publishers, messages)
+        # Then a new run from t = 0 (a bridge that stayed): its clock goes back.
+        _feed(node, publishers, ((t, _message(t, k, h)) for k in range(100) for t in (CLOCK, "/sync_error")))
+        received = receive(client, channels, quiet_s=1.0)
+    assert _steps(received) == {"/sync_error": list(range(0, n, 5)) + list(range(0, 100, 5))}
+    assert node.forwarders["/sync_error"].skipped == {AHEAD: 3}
 
 
 @pytest.fixture

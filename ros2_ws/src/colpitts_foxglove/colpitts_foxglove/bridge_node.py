@@ -9,6 +9,12 @@ first message of every 1 / ``forward_rate_hz`` of sim time is forwarded (steps 0
 the same steps on every topic), with its stamp as the log time, as in the bags. The loop sleeps
 ``BATCH_S`` after each wake-up, so that one wake-up takes a batch rather than one message.
 
+No message's content can stop the view. A message whose stamp cannot be read (too short, a negative second),
+or that is stamped more than ``STAMP_AHEAD_S`` ahead of the run's latest ``/clock`` (0 before the first: every
+run starts at t = 0), is not forwarded; it is counted per topic, the first of each kind logged, the counts logged
+as the bridge ends. So a foreign message stamped 2^31 - 1 s cannot move the decimation to a period the run never
+reaches; and a run whose clock went back (a new run under a bridge that stayed) is followed at once.
+
 Parameters (read-only): ``port`` (0: any free port), ``host`` (the address to bind), ``forward_rate_hz``.
 A port that cannot be bound is a bad parameter: one line, exit 2.
 """
@@ -17,20 +23,30 @@ from __future__ import annotations
 
 import errno
 import socket
+from collections import Counter
 
 import foxglove
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.node_support import spin_nodes
-from colpitts_graph.topics import FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
-from colpitts_recorder.message_definitions import leading_time_ns, message_class, message_definition
+from colpitts_graph.topics import CLOCK_TOPIC, FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
+from colpitts_recorder.message_definitions import message_class, message_definition, stamp_ns
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_RATE_HZ = 100.0
 # 10 ms: ten samples a topic per wake-up at 1 kHz, well inside VIEWER_DEPTH; a browser sees no difference.
 BATCH_S = 0.01
+# How far a stamp may be ahead of the run's latest /clock. The run's own are a step ahead at most (the master
+# publishes /clock t_k with M_k, the others follow M_k), but the bridge takes /clock first in a wake-up and the
+# topics after it, by which time a fast run has gone on: 1 s of sim time is 100 ms at 10,000 steps/s.
+STAMP_AHEAD_S = 1.0
+# The latest /clock is all the bridge needs: one sample, however many came since the last take.
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def check_port_free(host: str, port: int) -> None:
@@ -54,18 +70,53 @@ def check_port_free(host: str, port: int) -> None:
             raise ValueError(f"--foxglove: cannot bind {host}:{port}: {error.strerror}") from None
 
 
-class Forwarder:
-    """One topic's Foxglove channel and its decimation: forwards the first message of each period of sim time."""
+class RunClock:
+    """The run's latest ``/clock`` (sim time, ns; 0 before the first), from its serialized messages."""
 
-    def __init__(self, channel: foxglove.Channel, period_ns: int) -> None:
-        self.channel, self._period_ns = channel, period_ns
-        self._last_period = -1
+    def __init__(self) -> None:
+        self.ns = 0
+
+    def update(self, data: bytes) -> None:
+        if (stamp := stamp_ns(data)) is not None:
+            self.ns = stamp
+
+
+UNREADABLE = "no readable stamp"
+AHEAD = "a stamp ahead of the run's clock"
+
+
+class Forwarder:
+    """One topic's Foxglove channel and its decimation: forwards the first message of each period of sim time.
+
+    ``skipped`` counts, by reason (``UNREADABLE``, ``AHEAD``), the messages it did not forward for their stamp;
+    the first of each reason is logged.
+    """
+
+    def __init__(self, channel: foxglove.Channel, period_ns: int, *, clock: RunClock, logger: RcutilsLogger) -> None:
+        self.channel, self._period_ns, self._clock, self._logger = channel, period_ns, clock, logger
+        self._last_ns = -1  # the stamp of the message forwarded last
+        self.skipped: Counter[str] = Counter()
 
     def forward(self, data: bytes) -> None:
-        stamp = leading_time_ns(data)
-        period = stamp // self._period_ns
-        if period > self._last_period:
-            self._last_period = period
+        stamp = stamp_ns(data)
+        limit = self._clock.ns + round(STAMP_AHEAD_S * 1e9)
+        if stamp is None or stamp > limit:
+            reason = UNREADABLE if stamp is None else AHEAD
+            self.skipped[reason] += 1
+            if self.skipped[reason] == 1:
+                detail = (
+                    f"{len(data)} bytes"
+                    if stamp is None
+                    else f"t = {stamp / 1e9:.9g} s, clock {self._clock.ns / 1e9:.9g} s"
+                )
+                self._logger.warning(
+                    f"{self.channel.topic()}: a message with {reason} ({detail}) is not forwarded; "
+                    "such messages are counted, not logged again"
+                )
+            return
+        # A last stamp beyond the limit: the clock went back (a new run), so the decimation starts again.
+        if stamp // self._period_ns > self._last_ns // self._period_ns or self._last_ns > limit:
+            self._last_ns = stamp
             self.channel.log(data, log_time=stamp)
 
 
@@ -91,6 +142,7 @@ class FoxgloveBridge(Node):
         )
         # The node's own context (not "_context": rclpy's), so that several bridges can live in one process.
         self._foxglove = foxglove.Context()
+        self.clock = RunClock()
         period_ns = max(1, round(1e9 / rate_hz))
         self.forwarders: dict[str, Forwarder] = {}
         types = {self.resolve_topic_name(name): type_name for name, type_name in VIEWED_TOPICS.items()}
@@ -99,7 +151,7 @@ class FoxgloveBridge(Node):
             definition = message_definition(type_name)
             schema = foxglove.Schema(name=type_name, encoding=definition.encoding, data=definition.text.encode())
             channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._foxglove)
-            self.forwarders[topic] = Forwarder(channel, period_ns)
+            self.forwarders[topic] = Forwarder(channel, period_ns, clock=self.clock, logger=self.get_logger())
         try:
             self._server = foxglove.start_server(
                 name=self.get_fully_qualified_name(), host=host, port=port, context=self._foxglove
@@ -107,6 +159,9 @@ class FoxgloveBridge(Node):
         except RuntimeError as error:  # foxglove's FoxgloveError: the port is in use, the host is not this machine's
             raise ValueError(f"cannot serve Foxglove on {host}:{port}: {error}") from None
         self.port = self._server.port
+        # The clock first: the spinner takes the subscriptions in this order, so a wake-up's stamps meet the
+        # clock of that wake-up.
+        self.create_subscription(Clock, CLOCK_TOPIC, self.clock.update, CLOCK_QOS, raw=True)
         for topic, type_name in types.items():
             self.create_subscription(
                 message_class(type_name), topic, self.forwarders[topic].forward, VIEWER_QOS, raw=True
@@ -117,8 +172,11 @@ class FoxgloveBridge(Node):
         )
 
     def destroy_node(self) -> None:
-        """Stop the server before going."""
+        """Stop the server before going; say what was not forwarded for its stamp."""
         self._server.stop()
+        for topic, forwarder in self.forwarders.items():
+            for reason, count in forwarder.skipped.items():
+                self.get_logger().warning(f"{topic}: {count} messages with {reason} were not forwarded")
         super().destroy_node()
 
 
