@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import socket
 import struct
 import time
 from collections.abc import Iterable, Iterator
@@ -33,16 +32,19 @@ def foxglove_client(
 ) -> Iterator[tuple[ClientConnection, dict[int, dict]]]:
     """A client of ``ws://127.0.0.1:port`` (waiting until the server is up) and the channels it advertised
     (id -> channel as the server describes it), once ``topics`` are all among them: a server may advertise its
-    channels over several messages."""
+    channels over several messages. A server that answers but refuses raises websockets' ``InvalidStatus``."""
     deadline = time.monotonic() + timeout_s
     while True:
         try:
-            socket.create_connection(("127.0.0.1", port), timeout=timeout_s).close()
+            # No keepalive pings: a client that stops reading (max_queue frames unread) would time itself out.
+            client = connect(
+                f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=timeout_s, ping_interval=None
+            )
             break
-        except OSError:
+        except OSError:  # nothing listens yet (each try is one connection: no probe that takes a client's place)
             assert time.monotonic() < deadline, f"no Foxglove server on port {port}"
             time.sleep(0.1)
-    with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=timeout_s) as client:
+    with client:
         channels: dict[int, dict] = {}
         while not set(topics) <= {channel["topic"] for channel in channels.values()}:
             message = json.loads(client.recv(timeout=timeout_s))
@@ -57,6 +59,15 @@ def subscribe(client: ClientConnection, channels: dict[int, dict]) -> None:
     client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
 
 
+def decode(frame: str | bytes, channels: dict[int, dict]) -> Received | None:
+    """A message-data frame decoded with rclpy by its channel's schema name; None for any other frame."""
+    if not (isinstance(frame, bytes) and frame[0] == MESSAGE_DATA):
+        return None
+    subscription, log_time = struct.unpack_from("<IQ", frame, 1)
+    channel = channels[subscription]
+    return Received(channel["topic"], log_time, deserialize_message(frame[13:], message_class(channel["schemaName"])))
+
+
 def receive(client: ClientConnection, channels: dict[int, dict], *, quiet_s: float) -> list[Received]:
     """Every message until none came for ``quiet_s`` (or the server went), decoded with rclpy by its schema name."""
     received = []
@@ -65,8 +76,5 @@ def receive(client: ClientConnection, channels: dict[int, dict], *, quiet_s: flo
             frame = client.recv(timeout=quiet_s)
         except (TimeoutError, ConnectionClosed):
             return received
-        if isinstance(frame, bytes) and frame[0] == MESSAGE_DATA:
-            subscription, log_time = struct.unpack_from("<IQ", frame, 1)
-            channel = channels[subscription]
-            message = deserialize_message(frame[13:], message_class(channel["schemaName"]))
-            received.append(Received(channel["topic"], log_time, message))
+        if (message := decode(frame, channels)) is not None:
+            received.append(message)

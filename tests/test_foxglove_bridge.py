@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextlib
 import json
 import re
 import socket
@@ -10,17 +12,20 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import pytest
 import rclpy
-from foxglove_client import Received, foxglove_client, receive, subscribe
+from foxglove_client import Received, decode, foxglove_client, receive, subscribe
 from mcap_ros2.reader import read_ros2_messages
 from node_processes import PRIVATE_DOMAIN
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import ClientConnection
 
 from colpitts_bringup import launcher
 from colpitts_core.cli_support import run_main
@@ -174,6 +179,92 @@ def test_messages_stamped_far_ahead_of_the_clock_do_not_stop_the_channel_nor_doe
         received = receive(client, channels, quiet_s=1.0)
     assert _steps(received) == {"/sync_error": list(range(0, n, 5)) + list(range(0, 100, 5))}
     assert node.forwarders["/sync_error"].skipped == {AHEAD: 3}
+
+
+def _forward_sync_errors(node: FoxgloveBridge, steps: range, h: float) -> None:
+    """The serialized /sync_error of ``steps`` straight into the bridge's callbacks, its clock at each step."""
+    for k in steps:
+        node.clock.update(serialize_message(_message(CLOCK, k, h)))
+        node.forwarders["/sync_error"].forward(serialize_message(_message("/sync_error", k, h)))
+
+
+def _wait_for(condition: Callable[[], bool], what: str) -> None:
+    deadline = time.monotonic() + TIMEOUT_S
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.01)
+
+
+def _subscribed(node: FoxgloveBridge, client: ClientConnection, channels: dict[int, dict], k: int, h: float) -> int:
+    """Subscribe ``client`` and forward /sync_error steps k, k + 1, ... until it receives one (so its subscription
+    is in place); the next step to forward."""
+    subscribe(client, channels)
+    while True:
+        _forward_sync_errors(node, range(k, k + 1), h)
+        k += 1
+        if receive(client, channels, quiet_s=0.1):
+            return k
+
+
+@pytest.mark.parametrize("bridge", [{"max_clients": 2}], indirect=True)
+def test_a_client_beyond_max_clients_is_refused_with_503_and_the_first_ones_still_receive(bridge):
+    node, _ = bridge
+    h = 0.01  # every step its own 10-ms period: all forwarded
+    with contextlib.ExitStack() as clients:
+        first = [clients.enter_context(foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S)) for _ in "ab"]
+        with pytest.raises(InvalidStatus) as refused, foxglove_client(node.port, topics=(), timeout_s=TIMEOUT_S):
+            pass
+        assert refused.value.response.status_code == 503
+        assert b"2 clients are connected, the most this live view serves at once" in refused.value.response.body
+        assert (node.viewers, node.refused_viewers) == (2, 1)
+        k = 0
+        for client, channels in first:
+            k = _subscribed(node, client, channels, k, h)
+        for client, channels in first:
+            receive(client, channels, quiet_s=0.1)
+        _forward_sync_errors(node, range(k, k + 50), h)
+        for client, channels in first:
+            assert _steps(receive(client, channels, quiet_s=1.0)) == {"/sync_error": list(range(k, k + 50))}
+    _wait_for(lambda: node.viewers == 0, "the clients to leave")
+    with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S):  # a place is free again
+        assert node.viewers == 1
+
+
+def test_a_client_that_never_reads_holds_up_nobody_and_loses_its_oldest_messages(bridge):
+    node, _ = bridge
+    # Every step its own 10-ms period (all forwarded), each message 8 kB (a long frame_id): 24 MB in all, more
+    # than a client's queue (MESSAGE_BACKLOG messages: 8 MB) and its sockets (4-5 MB) hold.
+    h, n, batch = 0.01, 3000, 100
+    messages = []
+    for k in range(n):
+        message = _message("/sync_error", k, h)
+        message.header.frame_id = "x" * 8000
+        messages.append(serialize_message(message))
+    with (
+        foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (silent, silent_channels),
+        foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (reader, channels),
+    ):
+        subscribe(silent, silent_channels)  # and then never reads, until the end
+        subscribe(reader, channels)
+        _wait_for(lambda: all(f.channel.has_sinks() for f in node.forwarders.values()), "the subscriptions")
+        frames: list[bytes] = []
+
+        def read() -> None:
+            while len(frames) < n:
+                frames.append(reader.recv(timeout=TIMEOUT_S))
+
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            reading = pool.submit(read)
+            for start in range(0, n, batch):
+                # The reader at most two batches behind (whatever the machine's speed), so that it loses nothing.
+                _wait_for(lambda start=start: len(frames) >= start - 2 * batch or reading.done(), "the reader")
+                for k in range(start, start + batch):
+                    node.clock.update(serialize_message(_message(CLOCK, k, h)))
+                    node.forwarders["/sync_error"].forward(messages[k])
+            reading.result()
+        late = [r.message.step for r in receive(silent, silent_channels, quiet_s=1.0)]
+    assert [decode(frame, channels).message.step for frame in frames] == list(range(n))
+    assert 0 < len(late) < n and late == sorted(late)  # it lost some, the oldest: its memory is bounded
 
 
 @pytest.fixture

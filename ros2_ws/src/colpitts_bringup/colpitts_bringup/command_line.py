@@ -22,7 +22,13 @@ from colpitts_core.cli_support import (
     positive_int,
 )
 from colpitts_core.condition_options import add_condition_options, with_conditions
-from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, check_port_free
+from colpitts_foxglove.bridge_node import (
+    DEFAULT_HOST,
+    DEFAULT_MAX_CLIENTS,
+    DEFAULT_PORT,
+    DEFAULT_RATE_HZ,
+    check_port_free,
+)
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
 from colpitts_recorder.cli import add_split_options
 
@@ -95,6 +101,13 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         help=f"with --foxglove: messages per second of sim time forwarded per topic (default {DEFAULT_RATE_HZ:g})",
     )
     parser.add_argument(
+        "--foxglove-max-clients",
+        type=positive_int,
+        metavar="N",
+        help=f"with --foxglove: clients served at once, one more is refused until one leaves "
+        f"(default {DEFAULT_MAX_CLIENTS})",
+    )
+    parser.add_argument(
         "--window",
         type=positive_int,
         default=DEFAULT_WINDOW,
@@ -147,8 +160,8 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         check_writable(args.record, what="--record")
         if (low := low_space(args.record, DEFAULT_MIN_FREE_SPACE)) is not None:
             raise ValueError(f"--record: not recording: {low}")
-    if args.foxglove is None and (args.foxglove_host, args.foxglove_rate) != (None, None):
-        raise ValueError("--foxglove-host and --foxglove-rate need --foxglove")
+    if args.foxglove is None and (args.foxglove_host, args.foxglove_rate, args.foxglove_max_clients) != (None,) * 3:
+        raise ValueError("--foxglove-host, --foxglove-rate and --foxglove-max-clients need --foxglove")
     config = RunConfig(
         duration=args.duration,
         rate_hz=args.rate,
@@ -167,6 +180,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         foxglove_port=args.foxglove,
         foxglove_host=args.foxglove_host or DEFAULT_HOST,
         foxglove_rate_hz=DEFAULT_RATE_HZ if args.foxglove_rate is None else args.foxglove_rate,
+        foxglove_max_clients=DEFAULT_MAX_CLIENTS if args.foxglove_max_clients is None else args.foxglove_max_clients,
         master_x0=args.master_x0,
         slave_x0=args.slave_x0,
     )

@@ -12,7 +12,7 @@ from colpitts_bringup.params_file import check_params_file
 from colpitts_core.checks import integer, is_finite_real
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.scenario import Scenario
-from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_RATE_HZ
+from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_MAX_CLIENTS, DEFAULT_RATE_HZ, MAX_CLIENTS_RANGE
 from colpitts_graph.node_support import RATE_RANGE_HZ
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, MAX_WINDOW, lead_window_admissible
 
@@ -56,6 +56,7 @@ class RunConfig:
     foxglove_port: int | None = None  # None: no live view
     foxglove_host: str = DEFAULT_HOST
     foxglove_rate_hz: float = DEFAULT_RATE_HZ
+    foxglove_max_clients: int = DEFAULT_MAX_CLIENTS
     master_x0: tuple[float, ...] | None = None
     slave_x0: tuple[float, ...] | None = None
     conditions: Conditions = IDEAL
@@ -81,6 +82,8 @@ class RunConfig:
             raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
         if not 0 < self.foxglove_rate_hz < float("inf"):
             raise ValueError(f"--foxglove-rate must be > 0 messages per second, got {self.foxglove_rate_hz!r}")
+        low, high = MAX_CLIENTS_RANGE
+        integer("--foxglove-max-clients", self.foxglove_max_clients, minimum=low, maximum=high)
         if (self.max_bag_size or self.max_bag_duration) and self.record_dir is None:
             raise ValueError("--max-bag-size and --max-bag-duration need --record")
         if not (is_finite_real(self.max_bag_duration) and self.max_bag_duration >= 0):

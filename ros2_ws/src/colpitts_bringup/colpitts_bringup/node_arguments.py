@@ -107,6 +107,7 @@ def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeS
             "port": config.foxglove_port,
             "host": config.foxglove_host,
             "forward_rate_hz": float(config.foxglove_rate_hz),
+            "max_clients": config.foxglove_max_clients,
         }
         bridge_args = (
             "--ros-args",

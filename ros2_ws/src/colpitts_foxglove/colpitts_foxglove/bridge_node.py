@@ -15,8 +15,11 @@ run starts at t = 0), is not forwarded; it is counted per topic, the first of ea
 as the bridge ends. So a foreign message stamped 2^31 - 1 s cannot move the decimation to a period the run never
 reaches; and a run whose clock went back (a new run under a bridge that stayed) is followed at once.
 
-Parameters (read-only): ``port`` (0: any free port), ``host`` (the address to bind), ``forward_rate_hz``.
-A port that cannot be bound is a bad parameter: one line, exit 2.
+At most ``max_clients`` clients are served at once (``ClientGate``: the others get HTTP 503), each with at most
+``MESSAGE_BACKLOG`` messages queued for it; a client that does not read loses its oldest ones.
+
+Parameters (read-only): ``port`` (0: any free port), ``host`` (the address to bind), ``forward_rate_hz``,
+``max_clients``. A port that cannot be bound is a bad parameter: one line, exit 2.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from colpitts_foxglove.client_gate import ClientGate, listening_socket
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.node_support import spin_nodes
 from colpitts_graph.topics import CLOCK_TOPIC, FOXGLOVE_NODE, VIEWED_TOPICS, VIEWER_QOS
@@ -39,6 +43,12 @@ from colpitts_recorder.message_definitions import message_class, message_definit
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_RATE_HZ = 100.0
+# A browser or two, a few more watching a demo: each client costs the bridge's process a send of every
+# forwarded message, on a machine that runs the ring in real time.
+DEFAULT_MAX_CLIENTS = 8
+MAX_CLIENTS_RANGE = (1, 1000)
+# Per client, as foxglove-sdk's default: 2.5 s of the view at 100 Hz, ~200 kB of small messages.
+MESSAGE_BACKLOG = 1024
 # 10 ms: ten samples a topic per wake-up at 1 kHz, well inside VIEWER_DEPTH; a browser sees no difference.
 BATCH_S = 0.01
 # How far a stamp may be ahead of the run's latest /clock. The run's own are a step ahead at most (the master
@@ -53,21 +63,16 @@ def check_port_free(host: str, port: int) -> None:
     """ValueError, one line, unless a server could bind ``host``:``port`` now: what a launcher checks before it
     starts any process (the bridge, started later, would only fail then)."""
     try:
-        family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0]
+        listening_socket(host, port).close()
     except socket.gaierror as error:
         raise ValueError(f"--foxglove-host: cannot resolve {host!r}: {error.strerror}") from None
-    with socket.socket(family, kind, proto) as probe:
-        # As the server binds: a closed server's connections in TIME_WAIT do not hold the port, a listener does.
-        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            probe.bind(address)
-        except OSError as error:
-            if error.errno == errno.EADDRINUSE:
-                raise ValueError(
-                    f"--foxglove: port {port} on {host} is in use (another run's live view?); choose another port: "
-                    "--foxglove PORT"
-                ) from None
-            raise ValueError(f"--foxglove: cannot bind {host}:{port}: {error.strerror}") from None
+    except OSError as error:
+        if error.errno == errno.EADDRINUSE:
+            raise ValueError(
+                f"--foxglove: port {port} on {host} is in use (another run's live view?); choose another port: "
+                "--foxglove PORT"
+            ) from None
+        raise ValueError(f"--foxglove: cannot bind {host}:{port}: {error.strerror}") from None
 
 
 class RunClock:
@@ -121,7 +126,7 @@ class Forwarder:
 
 
 class FoxgloveBridge(Node):
-    """Forwards the graph's viewed topics, decimated, to a Foxglove WebSocket server it runs."""
+    """Forwards the graph's viewed topics, decimated, to a Foxglove WebSocket server it runs behind a client gate."""
 
     def __init__(self) -> None:
         super().__init__(FOXGLOVE_NODE)
@@ -140,6 +145,17 @@ class FoxgloveBridge(Node):
             "Messages per second of sim time forwarded per topic.",
             value_range=(1e-3, 1e9),
         )
+        max_clients = declare_described(
+            self,
+            "max_clients",
+            DEFAULT_MAX_CLIENTS,
+            "Clients served at once; one more is refused (HTTP 503) until one leaves.",
+            value_range=MAX_CLIENTS_RANGE,
+        )
+        try:
+            listener = listening_socket(host, port)
+        except OSError as error:  # the port is in use, the host is not this machine's or does not resolve
+            raise ValueError(f"cannot serve Foxglove on {host}:{port}: {error.strerror}") from None
         # The node's own context (not "_context": rclpy's), so that several bridges can live in one process.
         self._foxglove = foxglove.Context()
         self.clock = RunClock()
@@ -153,12 +169,21 @@ class FoxgloveBridge(Node):
             channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._foxglove)
             self.forwarders[topic] = Forwarder(channel, period_ns, clock=self.clock, logger=self.get_logger())
         try:
+            # Reached through the gate only (a loopback port of its own).
             self._server = foxglove.start_server(
-                name=self.get_fully_qualified_name(), host=host, port=port, context=self._foxglove
+                name=self.get_fully_qualified_name(),
+                host="127.0.0.1",
+                port=0,
+                context=self._foxglove,
+                message_backlog_size=MESSAGE_BACKLOG,
             )
-        except RuntimeError as error:  # foxglove's FoxgloveError: the port is in use, the host is not this machine's
+        except RuntimeError as error:  # foxglove's FoxgloveError
+            listener.close()
             raise ValueError(f"cannot serve Foxglove on {host}:{port}: {error}") from None
-        self.port = self._server.port
+        self._gate = ClientGate(
+            listener, upstream_port=self._server.port, max_clients=max_clients, log=self.get_logger().info
+        )
+        self.port = self._gate.port
         # The clock first: the spinner takes the subscriptions in this order, so a wake-up's stamps meet the
         # clock of that wake-up.
         self.create_subscription(Clock, CLOCK_TOPIC, self.clock.update, CLOCK_QOS, raw=True)
@@ -167,12 +192,23 @@ class FoxgloveBridge(Node):
                 message_class(type_name), topic, self.forwarders[topic].forward, VIEWER_QOS, raw=True
             )
         self.get_logger().info(
-            f"Foxglove WebSocket on ws://{host}:{self.port}: {', '.join(self.forwarders)}, "
-            f"{rate_hz:g} messages per second of sim time each"
+            f"Foxglove WebSocket on ws://{host}:{self.port} (at most {max_clients} clients): "
+            f"{', '.join(self.forwarders)}, {rate_hz:g} messages per second of sim time each"
         )
 
+    @property
+    def viewers(self) -> int:
+        """WebSocket clients connected now (``clients`` is rclpy's: the node's service clients)."""
+        return self._gate.clients
+
+    @property
+    def refused_viewers(self) -> int:
+        """WebSocket clients refused so far, for being one too many."""
+        return self._gate.refused
+
     def destroy_node(self) -> None:
-        """Stop the server before going; say what was not forwarded for its stamp."""
+        """Close the gate and stop the server before going; say what was not forwarded for its stamp."""
+        self._gate.close()
         self._server.stop()
         for topic, forwarder in self.forwarders.items():
             for reason, count in forwarder.skipped.items():
