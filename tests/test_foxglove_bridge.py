@@ -14,6 +14,7 @@ import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import rclpy
@@ -28,6 +29,7 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import ClientConnection
 
 from colpitts_bringup import launcher
+from colpitts_bringup.node_arguments import node_specs
 from colpitts_core.cli_support import run_main
 from colpitts_foxglove.bridge_node import AHEAD, UNREADABLE, FoxgloveBridge
 from colpitts_graph.node_support import set_stamp
@@ -292,6 +294,29 @@ def test_a_port_in_use_is_one_line_and_exit_2_before_anything_starts(taken_port,
             FoxgloveBridge()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_view_open_to_the_network_is_one_warning_line_and_the_run_goes_on(capsys, monkeypatch):
+    runs = []
+    ended = SimpleNamespace(status=0, summary=None, error=None)  # the run itself is not this test's
+    monkeypatch.setattr(launcher, "launch", lambda config, **_: runs.append(config) or ended)
+    args = ["--foxglove", "0", "--foxglove-host", "0.0.0.0", "--foxglove-max-clients", "3"]
+    assert run_main(launcher.main, args, prog=launcher.PROG) == 0
+    assert capsys.readouterr().err == (
+        "colpitts_bringup: warning: --foxglove-host 0.0.0.0: the live view is open to the network (anyone who can "
+        "reach this machine can connect to it and watch the run)\n"
+    )
+    assert [(c.foxglove_host, c.foxglove_max_clients) for c in runs] == [("0.0.0.0", 3)]
+    bridge = next(spec for spec in node_specs(runs[0], params_files=()) if spec.module == "colpitts_foxglove")
+    assert "max_clients:=3" in bridge.args
+    for host in ("127.0.0.1", "localhost"):  # this machine only: no warning
+        assert run_main(launcher.main, ["--foxglove", "0", "--foxglove-host", host], prog=launcher.PROG) == 0
+        assert capsys.readouterr().err == ""
+    for bad in (["--foxglove", "0", "--foxglove-max-clients", "0"], ["--foxglove-max-clients", "3"]):
+        assert run_main(launcher.main, bad, prog=launcher.PROG) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("colpitts_bringup: error:") and err.count("\n") == 1 and "max-clients" in err, err
+    assert len(runs) == 3
 
 
 def _free_port() -> int:

@@ -28,6 +28,7 @@ from colpitts_foxglove.bridge_node import (
     DEFAULT_PORT,
     DEFAULT_RATE_HZ,
     check_port_free,
+    is_loopback,
 )
 from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
 from colpitts_recorder.cli import add_split_options
@@ -37,11 +38,13 @@ PROG = "colpitts_bringup"
 
 @dataclass(frozen=True)
 class CommandLine:
-    """What the command line asks for: the run, and how to report it (``--json``, ``--save-states FILE``)."""
+    """What the command line asks for: the run, and how to report it (``--json``, ``--save-states FILE``), with
+    the warnings about it the launcher prints (one line each) before it starts."""
 
     config: RunConfig
     as_json: bool = False
     save_path: str | None = None
+    warnings: tuple[str, ...] = ()
 
 
 def recorder_available() -> bool:
@@ -185,6 +188,12 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         slave_x0=args.slave_x0,
     )
     config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
+    warnings = []
     if config.foxglove_port is not None:  # before any process starts, not once the bridge fails to bind
         check_port_free(config.foxglove_host, config.foxglove_port)
-    return CommandLine(config, as_json=args.json, save_path=args.save_states)
+        if not is_loopback(config.foxglove_host):
+            warnings.append(
+                f"--foxglove-host {config.foxglove_host}: the live view is open to the network (anyone who can "
+                "reach this machine can connect to it and watch the run)"
+            )
+    return CommandLine(config, as_json=args.json, save_path=args.save_states, warnings=tuple(warnings))

@@ -28,6 +28,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     as_json = "--json" in argv  # known before the parse, which may fail
     try:
         command = parse_args(argv)
+        for warning in command.warnings:
+            print(f"{PROG}: warning: {warning}", file=sys.stderr)
         status_line = StatusLine(sys.stdout, active=sys.stdout.isatty() and not command.as_json)
         try:
             result = launch(command.config, save_path=command.save_path, status_line=status_line)

@@ -25,6 +25,7 @@ Parameters (read-only): ``port`` (0: any free port), ``host`` (the address to bi
 from __future__ import annotations
 
 import errno
+import ipaddress
 import socket
 from collections import Counter
 
@@ -73,6 +74,16 @@ def check_port_free(host: str, port: int) -> None:
                 "--foxglove PORT"
             ) from None
         raise ValueError(f"--foxglove: cannot bind {host}:{port}: {error.strerror}") from None
+
+
+def is_loopback(host: str) -> bool:
+    """Whether every address ``host`` names is this machine's loopback (so the view is not open to the network);
+    False for a name that does not resolve (the bind will say why)."""
+    try:
+        addresses = {info[4][0] for info in socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)}
+    except socket.gaierror:
+        return False
+    return all(ipaddress.ip_address(address.split("%")[0]).is_loopback for address in addresses)
 
 
 class RunClock:
@@ -191,8 +202,9 @@ class FoxgloveBridge(Node):
             self.create_subscription(
                 message_class(type_name), topic, self.forwarders[topic].forward, VIEWER_QOS, raw=True
             )
+        exposure = "this machine only" if is_loopback(host) else "OPEN TO THE NETWORK"
         self.get_logger().info(
-            f"Foxglove WebSocket on ws://{host}:{self.port} (at most {max_clients} clients): "
+            f"Foxglove WebSocket on ws://{host}:{self.port} ({exposure}, at most {max_clients} clients): "
             f"{', '.join(self.forwarders)}, {rate_hz:g} messages per second of sim time each"
         )
 
