@@ -44,7 +44,6 @@ pytestmark = pytest.mark.ros
 LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove" / "colpitts.json"
 TIMEOUT_S = 30.0
 VIEWED = {absolute_name(topic): type_name for topic, type_name in VIEWED_TOPICS.items()}
-CLOCK = CLOCK_TOPIC
 
 
 def _stamp_ns(message) -> int:
@@ -68,7 +67,7 @@ def bridge(request: pytest.FixtureRequest) -> Iterator[tuple[FoxgloveBridge, Nod
 
 def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError | Clock:
     """Step k of ``topic`` at h, stamped with t_k, with a value that names its step (/clock: t_k)."""
-    if topic == CLOCK:
+    if topic == CLOCK_TOPIC:
         message = Clock()
         message.clock.sec, message.clock.nanosec = divmod(round(k * h * 1e9), 10**9)
         return message
@@ -85,7 +84,7 @@ def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | S
 def _matched_publishers(node: FoxgloveBridge, feeder: Node) -> dict[str, Publisher]:
     """The feeder's publishers of /clock and the viewed topics, once the bridge's subscriptions matched them and
     every channel has a client subscribed."""
-    types = {CLOCK: CLOCK_TYPE, **VIEWED}
+    types = {CLOCK_TOPIC: CLOCK_TYPE, **VIEWED}
     publishers = {t: feeder.create_publisher(message_class(n), t, RING_QOS) for t, n in types.items()}
     deadline = time.monotonic() + TIMEOUT_S
     while not all(f.channel.has_sinks() for f in node.forwarders.values()) or not all(
@@ -109,6 +108,16 @@ def _feed(node: FoxgloveBridge, publishers: dict[str, Publisher], messages: Iter
         spinner.close()
 
 
+def _sync_errors(n: int, h: float, *, extra: dict[int, object] | None = None) -> list[tuple[str, object]]:
+    """(topic, message) of /clock and /sync_error for steps 0..n-1, with ``extra[k]`` on /sync_error after step k."""
+    messages: list[tuple[str, object]] = []
+    for k in range(n):
+        messages += [(CLOCK_TOPIC, _message(CLOCK_TOPIC, k, h)), ("/sync_error", _message("/sync_error", k, h))]
+        if extra and k in extra:
+            messages.append(("/sync_error", extra[k]))
+    return messages
+
+
 def _steps(received: list[Received]) -> dict[str, list[int]]:
     steps = defaultdict(list)
     for r in received:
@@ -126,7 +135,7 @@ def test_the_server_advertises_ros2msg_cdr_and_forwards_decimated_decodable_mess
         subscribe(client, channels)
         publishers = _matched_publishers(node, feeder)
         h, n = 1e-3, 1000  # 1 kHz for a second of sim time, forwarded at 100 Hz
-        _feed(node, publishers, ((t, _message(t, k, h)) for k in range(n) for t in (CLOCK, *VIEWED)))
+        _feed(node, publishers, ((t, _message(t, k, h)) for k in range(n) for t in (CLOCK_TOPIC, *VIEWED)))
         received = receive(client, channels, quiet_s=1.0)
     by_topic = defaultdict(list)
     for r in received:
@@ -148,12 +157,7 @@ def test_a_message_whose_stamp_cannot_be_read_is_counted_and_logged_once_and_the
     with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
         subscribe(client, channels)
         publishers = _matched_publishers(node, feeder)
-        messages = []
-        for k in range(n):
-            messages += [(CLOCK, _message(CLOCK, k, h)), ("/sync_error", _message("/sync_error", k, h))]
-            if k in unreadable:
-                messages.append(("/sync_error", unreadable[k]))
-        _feed(node, publishers, messages)
+        _feed(node, publishers, _sync_errors(n, h, extra=unreadable))
         received = receive(client, channels, quiet_s=1.0)
     assert _steps(received) == {"/sync_error": list(range(0, n, 10))}
     assert node.forwarders["/sync_error"].skipped == {UNREADABLE: 2}
@@ -170,14 +174,11 @@ def test_messages_stamped_far_ahead_of_the_clock_do_not_stop_the_channel_nor_doe
     with foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (client, channels):
         subscribe(client, channels)
         publishers = _matched_publishers(node, feeder)
-        messages = []
-        for k in range(n):
-            messages += [(CLOCK, _message(CLOCK, k, h)), ("/sync_error", _message("/sync_error", k, h))]
-            if k in (100, 101, 102):  # three, as in the issue
-                messages.append(("/sync_error", absurd))
-        _feed(node, publishers, messages)
+        _feed(
+            node, publishers, _sync_errors(n, h, extra=dict.fromkeys((100, 101, 102), absurd))
+        )  # three, as in the issue
         # Then a new run from t = 0 (a bridge that stayed): its clock goes back.
-        _feed(node, publishers, ((t, _message(t, k, h)) for k in range(100) for t in (CLOCK, "/sync_error")))
+        _feed(node, publishers, _sync_errors(100, h))
         received = receive(client, channels, quiet_s=1.0)
     assert _steps(received) == {"/sync_error": list(range(0, n, 5)) + list(range(0, 100, 5))}
     assert node.forwarders["/sync_error"].skipped == {AHEAD: 3}
@@ -186,7 +187,7 @@ def test_messages_stamped_far_ahead_of_the_clock_do_not_stop_the_channel_nor_doe
 def _forward_sync_errors(node: FoxgloveBridge, steps: range, h: float) -> None:
     """The serialized /sync_error of ``steps`` straight into the bridge's callbacks, its clock at each step."""
     for k in steps:
-        node.clock.update(serialize_message(_message(CLOCK, k, h)))
+        node.clock.update(serialize_message(_message(CLOCK_TOPIC, k, h)))
         node.forwarders["/sync_error"].forward(serialize_message(_message("/sync_error", k, h)))
 
 
@@ -261,7 +262,7 @@ def test_a_client_that_never_reads_holds_up_nobody_and_loses_its_oldest_messages
                 # The reader at most two batches behind (whatever the machine's speed), so that it loses nothing.
                 _wait_for(lambda start=start: len(frames) >= start - 2 * batch or reading.done(), "the reader")
                 for k in range(start, start + batch):
-                    node.clock.update(serialize_message(_message(CLOCK, k, h)))
+                    node.clock.update(serialize_message(_message(CLOCK_TOPIC, k, h)))
                     node.forwarders["/sync_error"].forward(messages[k])
             reading.result()
         late = [r.message.step for r in receive(silent, silent_channels, quiet_s=1.0)]
