@@ -7,7 +7,8 @@ directions, by two threads of its own that block in ``recv``/``sendall`` (the GI
 that stops reading blocks only its own relay, the server's queue for that client fills and drops its oldest
 messages (``message_backlog_size``), and nothing else waits. A connection beyond the limit gets
 ``503 Service Unavailable`` naming the limit, after its request is read (so that closing sends no reset over
-the answer), and is closed; it never reaches the server.
+the answer), and is closed; it never reaches the server. An admitted connection whose handshake the server has
+not answered within ``HANDSHAKE_S`` is closed, so that idle connections cannot hold every place.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ REFUSAL_READ_BYTES = 16384
 MAX_REFUSING = 16
 # A flood of refused connections is logged as one line per this many seconds at most.
 REFUSAL_LOG_PERIOD_S = 10.0
+# An admitted connection whose WebSocket handshake the server has not answered by then (the client sent no
+# complete request) is closed: the server itself waits for ever, and idle connections would hold every place.
+HANDSHAKE_S = 10.0
 
 
 def listening_socket(host: str, port: int) -> socket.socket:
@@ -67,14 +71,22 @@ def _end(*sockets: socket.socket) -> None:
             sock.shutdown(socket.SHUT_RDWR)
 
 
-def _relay(source: socket.socket, sink: socket.socket) -> None:
-    """Copy what ``source`` sends to ``sink`` until either side ends; then end both (the other relay with them)."""
+def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = False) -> None:
+    """Copy what ``source`` sends to ``sink`` until either side ends; then end both (the other relay with them).
+
+    ``timed_first``: ``source`` has a timeout for its first bytes (set before the relays started: a socket that
+    turns non-blocking under a thread blocked on it fails that thread), lifted once they came.
+    """
     buffer = bytearray(RELAY_CHUNK)
     view = memoryview(buffer)
     try:
-        while count := source.recv_into(buffer):
+        count = source.recv_into(buffer)
+        if timed_first:
+            source.settimeout(None)
+        while count:
             sink.sendall(view[:count])
-    except OSError:
+            count = source.recv_into(buffer)
+    except OSError:  # TimeoutError among them
         pass
     finally:
         _end(source, sink)
@@ -84,15 +96,21 @@ class ClientGate:
     """Accepts connections on ``listener`` for the server on ``127.0.0.1:upstream_port``, ``max_clients`` at once.
 
     ``log(text)`` hears of each admitted and each departed client, and of refusals (the first, then at most
-    one line per ``REFUSAL_LOG_PERIOD_S`` with their count). ``close()`` stops accepting and ends every
-    connection.
+    one line per ``REFUSAL_LOG_PERIOD_S`` with their count). A connection whose handshake the server has not
+    answered within ``handshake_s`` is closed. ``close()`` stops accepting and ends every connection.
     """
 
     def __init__(
-        self, listener: socket.socket, *, upstream_port: int, max_clients: int, log: Callable[[str], None]
+        self,
+        listener: socket.socket,
+        *,
+        upstream_port: int,
+        max_clients: int,
+        log: Callable[[str], None],
+        handshake_s: float = HANDSHAKE_S,
     ) -> None:
         self._listener, self._upstream_port, self.max_clients = listener, upstream_port, max_clients
-        self._log = log
+        self._log, self._handshake_s = log, handshake_s
         self._lock = threading.Lock()
         self._connections: set[socket.socket] = set()
         self._refusing = threading.BoundedSemaphore(MAX_REFUSING)
@@ -149,7 +167,8 @@ class ClientGate:
         except OSError as error:
             self._log(f"client {_name(address)} not served: the Foxglove server refused it ({error.strerror})")
         else:
-            back = threading.Thread(target=_relay, args=(upstream, client), daemon=True)
+            upstream.settimeout(self._handshake_s)  # the server's first bytes are its answer to the handshake
+            back = threading.Thread(target=_relay, args=(upstream, client), kwargs={"timed_first": True}, daemon=True)
             back.start()
             _relay(client, upstream)
             back.join()
