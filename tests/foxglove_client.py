@@ -36,9 +36,14 @@ def foxglove_client(
     deadline = time.monotonic() + timeout_s
     while True:
         try:
-            # No keepalive pings: a client that stops reading (max_queue frames unread) would time itself out.
+            # No keepalive pings: a client that stops reading (max_queue frames unread) would time itself out; and
+            # such a client's close waits for a closing handshake it cannot read: 1 s, not 10.
             client = connect(
-                f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=timeout_s, ping_interval=None
+                f"ws://127.0.0.1:{port}",
+                subprotocols=[SUBPROTOCOL],
+                open_timeout=timeout_s,
+                ping_interval=None,
+                close_timeout=1.0,
             )
             break
         except OSError:  # nothing listens yet (each try is one connection: no probe that takes a client's place)

@@ -8,13 +8,15 @@ that stops reading blocks only its own relay, the server's queue for that client
 messages (``message_backlog_size``), and nothing else waits. A connection beyond the limit gets
 ``503 Service Unavailable`` naming the limit, after its request is read (so that closing sends no reset over
 the answer), and is closed; it never reaches the server. An admitted connection whose handshake the server has
-not answered within ``HANDSHAKE_S`` is closed, so that idle connections cannot hold every place.
+not answered within ``HANDSHAKE_S`` is closed, so that idle connections cannot hold every place, and so is one
+that took nothing for ``STALL_S`` while messages waited for it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import socket
+import struct
 import threading
 import time
 from collections.abc import Callable
@@ -34,6 +36,10 @@ REFUSAL_LOG_PERIOD_S = 10.0
 # An admitted connection whose WebSocket handshake the server has not answered by then (the client sent no
 # complete request) is closed: the server itself waits for ever, and idle connections would hold every place.
 HANDSHAKE_S = 10.0
+# A client that has taken nothing for this long while the view waited to be sent to it (its socket full) is
+# disconnected: it has stopped reading, and would go on costing the server a send attempt per message and a
+# place. A browser, even in a background tab, reads what comes.
+STALL_S = 10.0
 
 
 def listening_socket(host: str, port: int) -> socket.socket:
@@ -71,8 +77,9 @@ def _end(*sockets: socket.socket) -> None:
             sock.shutdown(socket.SHUT_RDWR)
 
 
-def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = False) -> None:
+def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = False) -> bool:
     """Copy what ``source`` sends to ``sink`` until either side ends; then end both (the other relay with them).
+    Whether it ended because ``sink`` took nothing for its send timeout (``SO_SNDTIMEO``).
 
     ``timed_first``: ``source`` has a timeout for its first bytes (set before the relays started: a socket that
     turns non-blocking under a thread blocked on it fails that thread), lifted once they came.
@@ -84,12 +91,16 @@ def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = Fa
         if timed_first:
             source.settimeout(None)
         while count:
-            sink.sendall(view[:count])
+            try:
+                sink.sendall(view[:count])
+            except BlockingIOError:  # the send timeout: the sink's reader has stopped
+                return True
             count = source.recv_into(buffer)
-    except OSError:  # TimeoutError among them
+    except OSError:  # TimeoutError (no handshake) among them
         pass
     finally:
         _end(source, sink)
+    return False
 
 
 class ClientGate:
@@ -108,9 +119,10 @@ class ClientGate:
         max_clients: int,
         log: Callable[[str], None],
         handshake_s: float = HANDSHAKE_S,
+        stall_s: float = STALL_S,
     ) -> None:
         self._listener, self._upstream_port, self.max_clients = listener, upstream_port, max_clients
-        self._log, self._handshake_s = log, handshake_s
+        self._log, self._handshake_s, self._stall_s = log, handshake_s, stall_s
         self._lock = threading.Lock()
         self._connections: set[socket.socket] = set()
         self._refusing = threading.BoundedSemaphore(MAX_REFUSING)
@@ -164,20 +176,30 @@ class ClientGate:
             upstream.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)  # before connect: the window
             upstream.connect(("127.0.0.1", self._upstream_port))
             client.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
+            # The kernel's send timeout: the socket stays blocking for the relay that reads from it.
+            seconds, fraction = divmod(self._stall_s, 1.0)
+            client.setsockopt(
+                socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", int(seconds), int(fraction * 1e6))
+            )
         except OSError as error:
             self._log(f"client {_name(address)} not served: the Foxglove server refused it ({error.strerror})")
+            why = ""
         else:
             upstream.settimeout(self._handshake_s)  # the server's first bytes are its answer to the handshake
-            back = threading.Thread(target=_relay, args=(upstream, client), kwargs={"timed_first": True}, daemon=True)
+            stalled: list[bool] = []
+            back = threading.Thread(
+                target=lambda: stalled.append(_relay(upstream, client, timed_first=True)), daemon=True
+            )
             back.start()
             _relay(client, upstream)
             back.join()
+            why = f", disconnected: it read nothing for {self._stall_s:g} s" if any(stalled) else ""
         upstream.close()
         with self._lock:
             self._connections.discard(client)
             count = len(self._connections)
         client.close()
-        self._log(f"client {_name(address)} left ({count} connected)")
+        self._log(f"client {_name(address)} left{why} ({count} connected)")
 
     def _refuse(self, client: socket.socket, address: tuple) -> None:
         self.refused += 1
