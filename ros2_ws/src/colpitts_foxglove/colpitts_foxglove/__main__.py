@@ -1,4 +1,5 @@
-"""``python -m colpitts_foxglove [--ros-args -p port:=8765 -p host:=127.0.0.1 -p forward_rate_hz:=100.0]``."""
+"""``python -m colpitts_foxglove [--ros-args -p port:=8765 -p host:=127.0.0.1 -p forward_rate_hz:=100.0
+-p max_clients:=8]``."""
 
 from colpitts_graph.interrupt import exit_on_interrupt
 
