@@ -1,5 +1,6 @@
 """The Colpitts model of eqs. (1)-(3) and its parameters."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -43,3 +44,57 @@ def test_vector_field_broadcasts_and_adds_u_to_dx_only():
 def test_invalid_parameters_are_rejected(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         ColpittsParams(**kwargs)
+
+
+@numba.njit
+def _compiled_nonlinearity(z, e, out):
+    # A compiled caller as the batch kernel is one: a loop over an array that LLVM vectorises.
+    for j in range(z.shape[0]):
+        out[j] = nonlinearity(z[j], e)
+
+
+@numba.njit
+def _compiled_scalar_nonlinearity(z, e):
+    return nonlinearity(z, e)
+
+
+@pytest.mark.parametrize("e", [10.0, 1.0, 0.5, -3.0])
+def test_nonlinearity_is_one_rule_bit_for_bit_on_floats_arrays_and_compiled(e):
+    # F = max(e - 1 - z, 0) as np.maximum computes it, on every kind of caller: builtin floats (the nodes), arrays
+    # (vector_field) and compiled code (the batch kernel), for the signed zeros, the infinities, NaN of both signs
+    # and the knee z = e - 1 with its neighbours.
+    knee = e - 1.0
+    z = np.array(
+        [
+            0.0,
+            -0.0,
+            knee,
+            np.nextafter(knee, -np.inf),
+            np.nextafter(knee, np.inf),
+            3.0,
+            -2.0,
+            12.0,
+            1e308,
+            -1e308,
+            5e-324,
+            -5e-324,
+            np.inf,
+            -np.inf,
+            np.nan,
+            -np.nan,
+        ]
+    )
+    expected = np.maximum(e - 1.0 - z, 0.0).view(np.uint64)
+    floats = np.array([nonlinearity(float(value), e) for value in z])
+    compiled = np.empty_like(z)
+    _compiled_nonlinearity(z, e, compiled)
+    scalar_compiled = np.array([_compiled_scalar_nonlinearity(float(value), e) for value in z])
+    for name, values in [
+        ("floats", floats),
+        ("array", nonlinearity(z, e)),
+        ("compiled loop", compiled),
+        ("compiled scalar", scalar_compiled),
+    ]:
+        assert values.dtype == np.float64, name
+        np.testing.assert_array_equal(values.view(np.uint64), expected, err_msg=f"{name}: {values} for z = {z}")
+    assert all(type(nonlinearity(float(value), e)) is float for value in z)

@@ -1,10 +1,9 @@
 """The Colpitts oscillator of the paper, eqs. (1)-(3).
 
-The functions are written with arithmetic and comparisons only, so that one
-definition serves three callers: numpy arrays of any shape (broadcasting), plain
-floats in the nodes, and compiled code in the batch evaluator
-(``register_jitable`` compiles them when called from a numba kernel and leaves
-them plain Python everywhere else). No numpy call on the scalar path: on a
+One definition of each function serves three callers: numpy arrays of any shape
+(broadcasting), plain floats in the nodes, and compiled code in the batch
+evaluator (``register_jitable`` compiles them when called from a numba kernel and
+leaves them plain Python everywhere else). No numpy call on the scalar path: on a
 Python float ``np.maximum`` alone made a node's RK4 step about 3x slower.
 """
 
@@ -48,13 +47,17 @@ SLAVE_X0 = (8.0, 2.0, 3.0)
 
 @register_jitable
 def nonlinearity(z, e):
-    """F(z) = e - 1 - z for z < e - 1, else 0 (section 2), i.e. max(e - 1 - z, 0).
+    """F(z) = e - 1 - z for z < e - 1, else 0 (section 2): max(e - 1 - z, 0), bit for bit ``np.maximum``.
 
-    ``v * (v > 0)`` is that maximum on floats, arrays and in numba alike; ``+ 0.0`` turns the -0.0 of a
-    negative v into the 0.0 that ``max`` gives, so the result is bit for bit ``np.maximum(v, 0.0)``.
+    One rule in two forms, which a test holds equal bit for bit (the signed zeros, the infinities, NaN, the knee):
+    on a number, here and in compiled callers, the conditional ``0.0 if v < 0.0 else v``, which gives NaN for NaN
+    as ``np.maximum`` does, costs a Python float no numpy call, and compiles to one max instruction that LLVM
+    vectorises over the batch kernel's candidates; on an array, ``np.maximum`` itself.
     """
     v = e - 1.0 - z
-    return v * (v > 0.0) + 0.0
+    if isinstance(v, float):
+        return 0.0 if v < 0.0 else v
+    return np.maximum(v, 0.0)
 
 
 @register_jitable
