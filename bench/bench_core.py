@@ -1,8 +1,12 @@
-"""Batch evaluator throughput against per-candidate paths (issue 2).
+"""Batch evaluator throughput against the pinned reference kernel and per-candidate paths (issues 2, 18).
 
 Rows, measured in this run:
 - the batch evaluator (numba, candidates vectorised, blocks over the cores) for
-  populations of 50 and 400 candidates over the full 70-s horizon at h = 1 ms;
+  populations of 50 and 400 candidates over the full 70-s horizon at h = 1 ms,
+  timed interleaved with the kernel of commit 5a95b48 (bench/reference_kernel_5a95b48.py)
+  on the same population, with the ratio and a check that both give the same TSS bit
+  for bit; below KERNEL_FLOOR x the reference the bench fails;
+- ``rk4_step`` on builtin floats, as the master and slave nodes call it (CPU time per call);
 - the per-candidate reference path (colpitts_core.simulate, plain Python);
 - the per-candidate ``solve_ivp`` path (bench/baselines.py) at the tolerance whose
   TSS error matches the batch path's (both against a tight solve_ivp solution);
@@ -18,7 +22,9 @@ from __future__ import annotations
 import statistics
 import time
 
+import numba
 import numpy as np
+import reference_kernel_5a95b48 as reference
 from baselines import solve_ivp_tss
 
 from colpitts_core.batch import BatchEvaluator, ConditionsEvaluator
@@ -27,8 +33,11 @@ from colpitts_core.gains import Gains
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
+from colpitts_core.stepper import rk4_step
 
 FULL_STEPS = Scenario().n_steps
+KERNEL_FLOOR = 0.9  # the kernel's throughput must stay at least this fraction of the reference kernel's
+RK4_STEP_TARGET_US = 2.0
 
 
 def _median_time(call, repeats: int) -> float:
@@ -58,19 +67,11 @@ def _row(name: str, candidates: int, steps: int, seconds: float, note: str = "")
     return rate
 
 
-def main() -> None:
+def main() -> list[str]:
     rng = np.random.default_rng(0)
-    scenario = Scenario()
-    evaluator = BatchEvaluator(scenario)
-    evaluator(np.array([[0.0, 2.5]]))  # JIT compile (or load the cache) outside the timing
     print("| path | candidate-steps/s | s / 1000 evals | note")
     print("|---|---|---|---")
-    rates = {}
-    for size in (50, 400):
-        population = np.column_stack([rng.uniform(0, 0.79, size), rng.uniform(0, 10, size)])
-        seconds = _median_time(lambda population=population: evaluator(population), 5)
-        rates[size] = _row(f"batch evaluator, S = {size}, 70 s", size, FULL_STEPS, seconds, "median of 5")
-
+    rates, failures = _kernel_rows(rng)
     _conditions_rows(rng)
 
     short = Scenario(t_final=2.0)
@@ -97,6 +98,59 @@ def main() -> None:
         f"TSS error {ivp_error:.1e} vs batch {batch_error:.1e}",
     )
     print(f"\nbatch (S = 400) / solve_ivp throughput ratio: {rates[400] / ivp_rate:.3g}x")
+    _rk4_step_row()
+    return failures
+
+
+def _kernel_rows(rng: np.random.Generator) -> tuple[dict[int, float], list[str]]:
+    """The kernel against the reference kernel of 5a95b48, timed interleaved on the same populations."""
+    scenario = Scenario()
+    evaluator = BatchEvaluator(scenario)
+    params = scenario.params.as_tuple()
+    master = reference._master_trajectory(np.asarray(scenario.master_x0, dtype=float), FULL_STEPS, scenario.dt, *params)
+    slave_x0 = np.asarray(scenario.slave_x0, dtype=float)
+    rates, failures = {}, []
+    for size, repeats in ((50, 9), (400, 7)):
+        population = np.column_stack([rng.uniform(0, 0.79, size), rng.uniform(0, 10, size)])
+        k1, k3 = population[:, 0].copy(), population[:, 1].copy()
+        blocks = min(numba.get_num_threads(), size)  # as 5a95b48's BatchEvaluator split them
+
+        def pinned(k1=k1, k3=k3, blocks=blocks):
+            return reference._tss_kernel(k1, k3, master, slave_x0, 0, scenario.dt, *params, blocks)
+
+        # The first calls compile (or load the cache) outside the timing.
+        same = np.array_equal(evaluator(population), pinned())
+        seconds = _interleaved_medians({"kernel": lambda p=population: evaluator(p), "reference": pinned}, repeats)
+        ratio = seconds["reference"] / seconds["kernel"]
+        note = f"median of {repeats}, interleaved"
+        rates[size] = _row(f"batch evaluator, S = {size}, 70 s", size, FULL_STEPS, seconds["kernel"], note)
+        _row(f"reference kernel of 5a95b48, S = {size}, 70 s", size, FULL_STEPS, seconds["reference"], note)
+        verdict = "ok" if ratio >= KERNEL_FLOOR else f"FAILS the floor of {KERNEL_FLOOR}x"
+        print(f"| kernel / reference, S = {size} | {ratio:.2f}x | | {verdict}; TSS bit for bit the same: {same}")
+        if ratio < KERNEL_FLOOR:
+            failures.append(
+                f"batch kernel at {ratio:.2f}x the reference kernel of 5a95b48 (S = {size}), below {KERNEL_FLOOR}x"
+            )
+        if not same:
+            failures.append(f"batch kernel and the reference kernel of 5a95b48 disagree on the TSS (S = {size})")
+    return rates, failures
+
+
+def _rk4_step_row() -> None:
+    """``rk4_step`` on builtin floats, as a node steps: CPU time per call (the best of 7 runs of 20,000 calls)."""
+    params = PAPER_PARAMS.as_tuple()
+    calls = 20_000
+    best = float("inf")
+    for _ in range(7):
+        start = time.thread_time()
+        for _ in range(calls):
+            rk4_step(8.0, 2.0, 3.0, 0.5, 1e-3, params)
+        best = min(best, (time.thread_time() - start) / calls)
+    verdict = "meets" if best * 1e6 <= RK4_STEP_TARGET_US else "MISSES"
+    print(
+        f"rk4_step on builtin floats: {best * 1e6:.2f} us per call (CPU time): {verdict} the target of "
+        f"{RK4_STEP_TARGET_US:g} us"
+    )
 
 
 def _conditions_rows(rng: np.random.Generator) -> None:

@@ -2,8 +2,9 @@
 
 The master does not depend on the gains, so its trajectory is computed once
 per scenario; each candidate's slave is then advanced with the same
-``control_input`` and ``rk4_step`` as the reference path (compiled by numba),
-so the batch and reference paths are the same arithmetic. The TSS is
+``control_input`` (as ``control_input_given``, its coefficients computed once per
+candidate) and ``rk4_step`` as the reference path (compiled by numba), so the
+batch and reference paths are the same arithmetic. The TSS is
 accumulated on the fly in the order of ``cost.tss`` (trapezoid, eq. 14).
 
 The scenario's conditions (``colpitts_core.conditions``) are those of the
@@ -21,10 +22,11 @@ from collections.abc import Sequence
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from colpitts_core.checks import integer
 from colpitts_core.conditions import measurement_noise
-from colpitts_core.control import control_input
+from colpitts_core.control import control_input_given, law_coefficients
 from colpitts_core.gains import InvalidGainsError, k1_admissible, k3_admissible
 from colpitts_core.scenario import InvalidScenarioError, Scenario
 from colpitts_core.stepper import rk4_step
@@ -39,6 +41,19 @@ def _master_trajectory(x0, n_steps, h, params):
         x, y, z = rk4_step(x, y, z, 0.0, h, params)
         out[k + 1, 0], out[k + 1, 1], out[k + 1, 2] = x, y, z
     return out
+
+
+@register_jitable
+def _step_candidate(j, u, xn, yn, zn, xs, ys, zs, q_prev, h, slave):
+    # Advance candidate j's slave by one step with the input u; return the step's trapezoid term |e_k|^2 +
+    # |e_{k+1}|^2 against the master's next state (xn, yn, zn).
+    x, y, z = rk4_step(xs[j], ys[j], zs[j], u, h, slave)
+    xs[j], ys[j], zs[j] = x, y, z
+    e1, e2, e3 = xn - x, yn - y, zn - z
+    q = e1 * e1 + e2 * e2 + e3 * e3
+    term = q_prev[j] + q
+    q_prev[j] = q
+    return term
 
 
 @numba.njit(parallel=True, cache=True)
@@ -62,8 +77,12 @@ def _tss_kernel(
     # condition c has the master trajectory masters[master_of[c]], the noise noises[noise_of[c]] of steps
     # enable_step.. (none if noise_of[c] < 0), the slave's initial state and parameters, the law's parameters
     # (a, b, c, d, e) and its delay in steps.
-    # Candidates are the inner loop (structure of arrays), so that LLVM vectorises the step over candidates;
-    # (condition, block of candidates) tasks run on the cores.
+    # Candidates are the inner loops (structure of arrays), so that LLVM vectorises them; (condition, block of
+    # candidates) tasks run on the cores. What would keep LLVM from vectorising stays out of those loops: the noise
+    # branch is taken once per step (the final window's is the same for every candidate of a step), and the inputs
+    # go through the delay ring in two passes, the row of this step written by one loop, the row applied now read by
+    # the next, so that no loop reads a row it may also write (without delay the two rows are one: in one loop, that
+    # failed LLVM's overlap check at run time and ran the scalar loop, 4x slower).
     n_candidates = k1.shape[0]
     n_conditions = delays.shape[0]
     n_steps = masters.shape[1] - 1
@@ -88,45 +107,52 @@ def _tss_kernel(
         ring_size = delays[cond] + 1
         gain1 = k1[lo:hi].copy()
         gain3 = k3[lo:hi].copy()
-        xs = np.full(m, slave_x0[cond, 0])
-        ys = np.full(m, slave_x0[cond, 1])
-        zs = np.full(m, slave_x0[cond, 2])
+        # The law's coefficients depend on k1 alone: once per candidate, not at every step.
+        c_w2 = np.empty(m)
+        c_e3 = np.empty(m)
+        for j in range(m):
+            c_w2[j], c_e3[j] = law_coefficients(gain1[j], law[1], law[3])
+        # Until the enable step U = 0, so every candidate's slave runs the same free trajectory: run it once.
+        x, y, z = slave_x0[cond, 0], slave_x0[cond, 1], slave_x0[cond, 2]
+        for _ in range(enable_step):
+            x, y, z = rk4_step(x, y, z, 0.0, h, slave)
+        xs = np.full(m, x)
+        ys = np.full(m, y)
+        zs = np.full(m, z)
+        # |e|^2 at the first controlled step starts the trapezoid sum.
+        e1, e2, e3 = master[enable_step, 0] - x, master[enable_step, 1] - y, master[enable_step, 2] - z
+        q_prev = np.full(m, e1 * e1 + e2 * e2 + e3 * e3)
         # Row i % ring_size holds the inputs computed i steps after the enable step, applied delay steps later.
         # Zeros at first: the rows read before the first input arrives (k < enable_step + delay) give U = 0.
         ring = np.zeros((ring_size, m))
-        q_prev = np.empty(m)
         total = np.zeros(m)
         # Summed on its own, not as a difference of totals: a converged error's tail is far below total's ulp.
         final = np.zeros(m)
-        for _ in range(enable_step):
-            for j in range(m):
-                xs[j], ys[j], zs[j] = rk4_step(xs[j], ys[j], zs[j], 0.0, h, slave)
-        # |e|^2 at the first controlled step starts the trapezoid sum.
-        for j in range(m):
-            e1, e2, e3 = master[enable_step, 0] - xs[j], master[enable_step, 1] - ys[j], master[enable_step, 2] - zs[j]
-            q_prev[j] = e1 * e1 + e2 * e2 + e3 * e3
-        nxs, nys, nzs = 0.0, 0.0, 0.0
         for k in range(enable_step, n_steps):
             i = k - enable_step
             xm, ym, zm = master[k, 0], master[k, 1], master[k, 2]
+            xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
+            in_final = k >= final_step
+            computed = i % ring_size
             if noisy:
                 noise = noises[noise_of[cond], i]
                 xm, ym, zm = xm + noise[0], ym + noise[1], zm + noise[2]
-                nxs, nys, nzs = noise[3], noise[4], noise[5]
-            xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
-            computed = ring[i % ring_size]
-            applied = ring[(i + 1) % ring_size]  # computed at step k - delay (the same row without delay)
-            in_final = k >= final_step
+                nx, ny, nz = noise[3], noise[4], noise[5]
+                for j in range(m):
+                    ring[computed, j] = control_input_given(
+                        xm, ym, zm, xs[j] + nx, ys[j] + ny, zs[j] + nz, gain1[j], gain3[j], (c_w2[j], c_e3[j]), law
+                    )
+            else:
+                for j in range(m):
+                    ring[computed, j] = control_input_given(
+                        xm, ym, zm, xs[j], ys[j], zs[j], gain1[j], gain3[j], (c_w2[j], c_e3[j]), law
+                    )
+            applied = (i + 1) % ring_size  # computed at step k - delay (the same row without delay)
             for j in range(m):
-                computed[j] = control_input(xm, ym, zm, xs[j] + nxs, ys[j] + nys, zs[j] + nzs, gain1[j], gain3[j], law)
-                x, y, z = rk4_step(xs[j], ys[j], zs[j], applied[j], h, slave)
-                xs[j], ys[j], zs[j] = x, y, z
-                e1, e2, e3 = xn - x, yn - y, zn - z
-                q = e1 * e1 + e2 * e2 + e3 * e3
-                total[j] += q_prev[j] + q
+                term = _step_candidate(j, ring[applied, j], xn, yn, zn, xs, ys, zs, q_prev, h, slave)
+                total[j] += term
                 if in_final:
-                    final[j] += q_prev[j] + q
-                q_prev[j] = q
+                    final[j] += term
         for j in range(m):
             out[lo + j, cond] = 0.5 * h * total[j]
             out_final[lo + j, cond] = 0.5 * h * final[j]

@@ -38,11 +38,20 @@ def control_input(xm, ym, zm, xs, ys, zs, k1, k3, params):
     as ``F(zs)``: z_t - e3 is the slave's z by definition of e3, and using it
     directly spares the rounding of subtracting e3 back off.
     """
-    a, b, _, d, e = params
+    return control_input_given(xm, ym, zm, xs, ys, zs, k1, k3, law_coefficients(k1, params[1], params[3]), params)
+
+
+@register_jitable
+def control_input_given(xm, ym, zm, xs, ys, zs, k1, k3, coefficients, params):
+    """``control_input`` with the law's coefficients ``(c_w2, c_e3) = law_coefficients(k1, b, d)`` given.
+
+    They depend on k1 alone: the batch kernel computes them once per candidate, not at every step.
+    """
+    a, _, _, _, e = params
+    c_w2, c_e3 = coefficients
     e1 = xm - xs
     e2 = ym - ys
     e3 = zm - zs
     w2 = e2 + k1 * e3
     w3 = e1
-    c_w2, c_e3 = law_coefficients(k1, b, d)
     return -a * nonlinearity(zm, e) + a * nonlinearity(zs, e) + k3 * w3 + c_w2 * w2 + c_e3 * e3
