@@ -9,6 +9,10 @@ the launcher's whole run, start-up and shutdown included (what ``make demo``
 takes). With a transport delay d >= 1 the slave may publish S_{k+1} before M_k is
 released (it needs M_{k-d} only), so a latency can be negative.
 
+Before each real-time row the machine's own wake-up jitter is measured
+(``wake_jitter``: a plain Python loop sleeping to 1-ms deadlines, nothing else in
+it) and printed beside it: what the machine alone allows at that moment.
+
 ``python bench/bench_graph.py NAME-SUBSTRING ...`` runs only the rows whose name
 contains one of the substrings.
 
@@ -20,6 +24,7 @@ marked "baseline" (its one layout is one process per node).
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -80,6 +85,25 @@ def launch(name: str, args: list[str], bag_dir: Path) -> dict | None:
     return summary
 
 
+def wake_jitter(*, seconds: float = 3.0, period: float = 1e-3) -> tuple[float, float]:
+    """(max, p99) lateness in ms of a plain Python loop waking at t0 + k * period for ``seconds``.
+
+    Each wake-up sleeps to its own deadline (``time.sleep`` of what is left on CLOCK_MONOTONIC); the lateness is
+    the time past the deadline at which the loop runs again. No ROS, no work: the machine's own jitter.
+    """
+    start = time.monotonic()
+    lateness = []
+    for k in range(1, round(seconds / period) + 1):
+        deadline = start + k * period
+        left = deadline - time.monotonic()
+        if left > 0.0:
+            time.sleep(left)
+        lateness.append(time.monotonic() - deadline)
+    lateness.sort()
+    p99 = lateness[min(len(lateness) - 1, math.ceil(0.99 * len(lateness)) - 1)]
+    return 1e3 * lateness[-1], 1e3 * p99
+
+
 def _cell(value: object, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
@@ -87,13 +111,16 @@ def _cell(value: object, fmt: str) -> str:
 def main() -> None:
     print(
         f"{'run':<34} {'steps/s':>8} {'late':>6} {'late %':>7} {'episodes':>8} {'worst ms':>8} {'caught up':>9} "
-        f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7}  target"
+        f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7} {'jitter max/p99 ms':>17}  target"
     )
     chosen = sys.argv[1:]
     with TemporaryDirectory(prefix="bench_graph_") as tmp:
         for name, args, target in RUNS:
             if chosen and not any(part in name for part in chosen):
                 continue
+            jitter = "-"
+            if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
+                jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
             s = launch(name, args, Path(tmp))
             if s is None:
                 print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
@@ -106,7 +133,7 @@ def main() -> None:
                 f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
                 f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
                 f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
-                f"{s['launcher_wall_s']:>7.1f}  {target}"
+                f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}"
             )
 
 
