@@ -49,15 +49,20 @@ def _median_time(call, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _interleaved_medians(calls: dict, repeats: int) -> dict:
-    """Median wall time of each call, the calls taken in turn so that a slower spell of the machine hits them alike."""
+def _interleaved_times(calls: dict, repeats: int) -> dict[str, list[float]]:
+    """Wall times of each call, the calls taken in turn so that a slower spell of the machine hits them alike."""
     times = {name: [] for name in calls}
     for _ in range(repeats):
         for name, call in calls.items():
             start = time.perf_counter()
             call()
             times[name].append(time.perf_counter() - start)
-    return {name: statistics.median(values) for name, values in times.items()}
+    return times
+
+
+def _interleaved_medians(calls: dict, repeats: int) -> dict[str, float]:
+    """Median wall time of each call, timed interleaved (``_interleaved_times``)."""
+    return {name: statistics.median(values) for name, values in _interleaved_times(calls, repeats).items()}
 
 
 def _row(name: str, candidates: int, steps: int, seconds: float, note: str = "") -> float:
@@ -110,7 +115,7 @@ def _kernel_rows(rng: np.random.Generator) -> tuple[dict[int, float], list[str]]
     master = reference._master_trajectory(np.asarray(scenario.master_x0, dtype=float), FULL_STEPS, scenario.dt, *params)
     slave_x0 = np.asarray(scenario.slave_x0, dtype=float)
     rates, failures = {}, []
-    for size, repeats in ((50, 9), (400, 7)):
+    for size, repeats in ((50, 15), (400, 9)):
         population = np.column_stack([rng.uniform(0, 0.79, size), rng.uniform(0, 10, size)])
         k1, k3 = population[:, 0].copy(), population[:, 1].copy()
         blocks = min(numba.get_num_threads(), size)  # as 5a95b48's BatchEvaluator split them
@@ -120,8 +125,10 @@ def _kernel_rows(rng: np.random.Generator) -> tuple[dict[int, float], list[str]]
 
         # The first calls compile (or load the cache) outside the timing.
         same = np.array_equal(evaluator(population), pinned())
-        seconds = _interleaved_medians({"kernel": lambda p=population: evaluator(p), "reference": pinned}, repeats)
-        ratio = seconds["reference"] / seconds["kernel"]
+        times = _interleaved_times({"kernel": lambda p=population: evaluator(p), "reference": pinned}, repeats)
+        seconds = {name: statistics.median(values) for name, values in times.items()}
+        # The median of the ratios of neighbouring runs: a busier spell of the machine slows both of a pair.
+        ratio = statistics.median(r / k for r, k in zip(times["reference"], times["kernel"]))
         note = f"median of {repeats}, interleaved"
         rates[size] = _row(f"batch evaluator, S = {size}, 70 s", size, FULL_STEPS, seconds["kernel"], note)
         _row(f"reference kernel of 5a95b48, S = {size}, 70 s", size, FULL_STEPS, seconds["reference"], note)

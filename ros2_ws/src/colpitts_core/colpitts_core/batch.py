@@ -82,7 +82,8 @@ def _tss_kernel(
     # branch is taken once per step (the final window's is the same for every candidate of a step), and the inputs
     # go through the delay ring in two passes, the row of this step written by one loop, the row applied now read by
     # the next, so that no loop reads a row it may also write (without delay the two rows are one: in one loop, that
-    # failed LLVM's overlap check at run time and ran the scalar loop, 4x slower).
+    # failed LLVM's overlap check at run time and ran the scalar loop, 4x slower). Without delay and noise there is
+    # no ring: one loop computes each input and applies it.
     n_candidates = k1.shape[0]
     n_conditions = delays.shape[0]
     n_steps = masters.shape[1] - 1
@@ -128,11 +129,23 @@ def _tss_kernel(
         total = np.zeros(m)
         # Summed on its own, not as a difference of totals: a converged error's tail is far below total's ulp.
         final = np.zeros(m)
+        # Without delay and noise (the tuner's loop) the input is applied as it is computed: one loop, no ring.
+        direct = ring_size == 1 and not noisy
         for k in range(enable_step, n_steps):
             i = k - enable_step
             xm, ym, zm = master[k, 0], master[k, 1], master[k, 2]
             xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
             in_final = k >= final_step
+            if direct:
+                for j in range(m):
+                    u = control_input_given(
+                        xm, ym, zm, xs[j], ys[j], zs[j], gain1[j], gain3[j], (c_w2[j], c_e3[j]), law
+                    )
+                    term = _step_candidate(j, u, xn, yn, zn, xs, ys, zs, q_prev, h, slave)
+                    total[j] += term
+                    if in_final:
+                        final[j] += term
+                continue
             computed = i % ring_size
             if noisy:
                 noise = noises[noise_of[cond], i]
