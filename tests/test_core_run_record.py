@@ -1,15 +1,24 @@
 """The one model of a recorded run (``colpitts_core.run_record``) that the launcher's summary and the analysis share:
-the enable step under a delay, the timelines by input step, the TSS from the enable step, divergence, bad shapes."""
+the enable step under a delay, the timelines by input step, the TSS from the enable step, divergence, bad shapes;
+the same facts streamed a chunk at a time (``StreamingRunFacts``, ``cost.StreamingTSS``), to the bit."""
 
 from __future__ import annotations
 
+import itertools
 import re
 
 import numpy as np
 import pytest
 
-from colpitts_core.cost import tss
-from colpitts_core.run_record import RunRecord, enable_index, enable_timeline, gains_timeline, tss_after_enable
+from colpitts_core.cost import PairwiseSum, StreamingTSS, squared_error_norms, tss
+from colpitts_core.run_record import (
+    RunRecord,
+    StreamingRunFacts,
+    enable_index,
+    enable_timeline,
+    gains_timeline,
+    tss_after_enable,
+)
 
 
 def _record(**changes) -> RunRecord:
@@ -78,3 +87,78 @@ def test_divergence_is_named_by_its_step():
 def test_a_record_of_inconsistent_shapes_is_refused(changes, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         _record(**changes)
+
+
+def _chunks(rng: np.random.Generator, n: int) -> list[slice]:
+    """0..n in slices of random lengths, single values among them."""
+    cuts = np.unique(np.concatenate(([0, n], rng.integers(0, n + 1, int(rng.integers(0, 30))))))
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(cuts)]
+
+
+def test_pairwise_sum_and_streaming_tss_equal_numpys_to_the_bit_in_any_chunks():
+    rng = np.random.default_rng(5)
+    # Lengths around numpy's block of 128 and its splits, and long ones (many levels of the tree).
+    for n in (*range(1, 20), 127, 128, 129, 136, 255, 256, 257, 1000, 4097, 70_001):
+        values = rng.random(n) ** 4 * 10.0 ** rng.integers(-6, 6, n)  # many magnitudes: the order shows
+        total = PairwiseSum(n)
+        for part in _chunks(rng, n):
+            total.add(values[part])
+        assert total.total == np.sum(values), n
+        master, slave = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-8, 1, (n, 1))
+        streamed = StreamingTSS(dt=1e-3, n_states=n)
+        q = squared_error_norms(master, slave)
+        for part in _chunks(rng, n):
+            streamed.add(q[part])
+        assert streamed.total == tss(master, slave, dt=1e-3), n
+    with pytest.raises(ValueError, match="was given more"):
+        PairwiseSum(2).add(np.ones(3))
+    with pytest.raises(ValueError, match="has not been given them all"):
+        PairwiseSum(2).total  # noqa: B018
+
+
+def _random_run(rng: np.random.Generator, n: int) -> RunRecord:
+    """A run of n steps: a delay, the controller on from a random step (or never), gains changed now and then,
+    and sometimes a divergence."""
+    delay = int(rng.integers(0, 4))
+    steps = np.arange(n)
+    on_from = int(rng.integers(delay, n + 3))  # at n or after: never on
+    gains = np.tile([0.1, 0.0, 2.0], (n, 1))
+    for change in rng.integers(0, n, 3):
+        gains[change:, 2] = rng.random()
+    slave = rng.normal(size=(n + 1, 3))
+    if rng.random() < 0.2:
+        slave[int(rng.integers(0, n + 1)), 1] = np.inf
+    return RunRecord(
+        dt=1e-3,
+        delay_steps=delay,
+        master=rng.normal(size=(n + 1, 3)),
+        slave=slave,
+        u=rng.normal(size=n),
+        enabled=(steps >= on_from) & (rng.random(n) < 0.9 if rng.random() < 0.3 else True),  # switched off at times
+        gains=gains,
+    )
+
+
+def test_streamed_facts_equal_the_whole_records_in_any_chunks_and_interleaving():
+    rng = np.random.default_rng(9)
+    for trial in range(60):
+        record = _random_run(rng, int(rng.integers(1, 400)) if trial < 55 else 5000)
+        streamed = StreamingRunFacts(dt=record.dt, n_steps=record.n_steps, delay_steps=record.delay_steps)
+        # States and inputs in chunks, one kind or the other first at random, as three logs are read.
+        state_parts, input_parts = _chunks(rng, record.n_steps + 1), _chunks(rng, record.n_steps)
+        while state_parts or input_parts:
+            if state_parts and (not input_parts or rng.random() < 0.5):
+                part = state_parts.pop(0)
+                streamed.add_states(record.master[part], record.slave[part])
+            else:
+                part = input_parts.pop(0)
+                streamed.add_inputs(record.enabled[part], record.gains[part])
+        facts = streamed.facts()
+        assert facts.enable_step == record.enable_step
+        assert facts.diverged_at_step == record.diverged_at_step
+        assert facts.gains == gains_timeline(record) and facts.enable == enable_timeline(record)
+        if record.diverged_at_step is None:
+            assert facts.tss_after_enable == tss_after_enable(record)  # None, or the same bits
+            assert facts.final_error_norm == float(np.linalg.norm(record.error[-1]))
+    with pytest.raises(ValueError, match="a run of 3 steps has 4 states and 3 inputs, given 0 and 0"):
+        StreamingRunFacts(dt=1e-3, n_steps=3, delay_steps=0).facts()

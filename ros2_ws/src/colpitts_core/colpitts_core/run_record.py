@@ -1,18 +1,20 @@
 """A run of the sampled-data scheme as the graph published it, and the facts every reader of a run takes from it.
 
-The launcher makes one from the nodes' publish logs (``colpitts_bringup.run_logs``), the analysis from a bag
-(``colpitts_analysis.run``); both summarise it with these functions: the enable step, the gains and enable
-timelines, the TSS after enabling (``cost.tss``, as the offline simulator's), where it diverged.
+The analysis makes one from a bag (``colpitts_analysis.run``) and summarises it with these functions: the enable
+step, the gains and enable timelines, the TSS after enabling (``cost.tss``, as the offline simulator's), where it
+diverged. The launcher, which reads a run's publish logs as they grow (``colpitts_bringup.run_logs``), gets the
+same facts, to the bit, from ``StreamingRunFacts``, without holding the run.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from colpitts_core.checks import integer, is_finite_real
-from colpitts_core.cost import divergence_step, tss
+from colpitts_core.cost import StreamingTSS, divergence_step, squared_error_norms, tss
 
 
 @dataclass(frozen=True)
@@ -115,26 +117,24 @@ def changes(values: np.ndarray) -> np.ndarray:
     return np.concatenate(([0], 1 + np.flatnonzero(np.any(flat[1:] != flat[:-1], axis=1))))
 
 
-def _changed_inputs(record: RunRecord, values: np.ndarray) -> list[tuple[int, dict]]:
-    """Each input where ``values`` (one row per input) changed, the first included: (its index, {step, t})."""
-    changed = []
-    for i in changes(values):
-        step = int(record.control_steps[i])
-        changed.append((int(i), {"step": step, "t": float(step * record.dt)}))
-    return changed
+def _gains_entry(step: int, dt: float, gains: np.ndarray) -> dict:
+    """A gains timeline's entry: the gains (k1, k2, k3) in force from ``step``."""
+    return {"step": step, "t": float(step * dt), **dict(zip(("k1", "k2", "k3"), map(float, gains)))}
+
+
+def _enable_entry(step: int, dt: float, enabled: np.ndarray) -> dict:
+    """An enable timeline's entry: the controller on or off from ``step``."""
+    return {"step": step, "t": float(step * dt), "enabled": bool(enabled)}
 
 
 def gains_timeline(record: RunRecord) -> list[dict]:
     """The gains in force from each step where they changed: [{step, t, k1, k2, k3}, ...]."""
-    return [
-        at | dict(zip(("k1", "k2", "k3"), map(float, record.gains[i])))
-        for i, at in _changed_inputs(record, record.gains)
-    ]
+    return [_gains_entry(int(record.control_steps[i]), record.dt, record.gains[i]) for i in changes(record.gains)]
 
 
 def enable_timeline(record: RunRecord) -> list[dict]:
     """The controller state from each step where it changed: [{step, t, enabled}, ...]."""
-    return [at | {"enabled": bool(record.enabled[i])} for i, at in _changed_inputs(record, record.enabled)]
+    return [_enable_entry(int(record.control_steps[i]), record.dt, record.enabled[i]) for i in changes(record.enabled)]
 
 
 def enable_index(record: RunRecord) -> int | None:
@@ -151,3 +151,133 @@ def tss_after_enable(record: RunRecord) -> float | None:
     if i is None or i >= record.n_steps:
         return None
     return tss(record.master, record.slave, dt=record.dt, start_step=i)
+
+
+@dataclass(frozen=True)
+class RunFacts:
+    """The facts of a whole run that its summary states, as ``RunRecord``'s functions give them.
+
+    ``enable_step``, ``diverged_at_step``, ``tss_after_enable`` (None without an enable step before the last
+    state), ``final_error_norm`` (|e_N|, not finite after a divergence), the gains and enable timelines.
+    """
+
+    n_steps: int
+    dt: float
+    enable_step: int | None
+    diverged_at_step: int | None
+    tss_after_enable: float | None
+    final_error_norm: float
+    gains: list[dict]
+    enable: list[dict]
+
+
+class StreamingRunFacts:
+    """The ``RunFacts`` of a whole run (``first_step`` 0) from its states and inputs given in step order, in chunks
+    of any size and in any interleaving of the two: equal to those of the ``RunRecord`` of the same arrays, to the
+    bit (the TSS by ``cost.StreamingTSS``).
+
+    Memory stays bounded: the last state and input, the timelines (one entry per change), and the |e|^2 of the
+    states past the inputs given so far (until the inputs tell whether the controller was on by then). A run's
+    slave cannot publish a state before the input of its step, so in a run's logs those are a few blocks.
+
+    Parameters
+    ----------
+    dt : float
+        Step size h.
+    n_steps : int
+        N: the run has the states of steps 0..N and the inputs of steps 0..N-1.
+    delay_steps : int
+        The transport delay d: an input of step k was computed from the states of step k - d.
+    """
+
+    def __init__(self, *, dt: float, n_steps: int, delay_steps: int) -> None:
+        self.dt, self.n_steps, self.delay_steps = dt, n_steps, delay_steps
+        self._states = 0  # states given so far (steps 0.._states-1)
+        self._inputs = 0
+        self._last_error = np.full(3, np.nan)
+        self._diverged_at: int | None = None
+        self._enable_step: int | None = None
+        self._tss: StreamingTSS | None = None
+        self._undecided = [np.zeros(0)]  # the |e|^2 of the states from _undecided_from on
+        self._undecided_from = 0
+        self._last_gains: np.ndarray | None = None
+        self._last_enabled: np.ndarray | None = None
+        self._gains: list[dict] = []
+        self._enable: list[dict] = []
+
+    def add_states(self, master: np.ndarray, slave: np.ndarray) -> None:
+        """The next states, shape (m, 3) each."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            q = squared_error_norms(master, slave)
+        bad = np.flatnonzero(~np.isfinite(q))
+        if self._diverged_at is None and bad.size:
+            self._diverged_at = self._states + int(bad[0])
+        if len(q):
+            self._last_error = np.asarray(master[-1], dtype=float) - np.asarray(slave[-1], dtype=float)
+        self._states += len(q)
+        self._undecided.append(q)
+        self._decide()
+
+    def add_inputs(self, enabled: np.ndarray, gains: np.ndarray) -> None:
+        """The next inputs: whether each was the law's, shape (m,), and the gains it was computed with, (m, 3)."""
+        first = self._inputs
+        self._inputs += len(enabled)
+        self._extend_timeline(self._gains, gains, self._last_gains, first, _gains_entry)
+        self._extend_timeline(self._enable, enabled, self._last_enabled, first, _enable_entry)
+        if len(enabled):
+            self._last_gains, self._last_enabled = gains[-1:], enabled[-1:]
+        on = np.flatnonzero(enabled)
+        if self._enable_step is None and on.size:
+            self._enable_step = first + int(on[0]) - self.delay_steps
+            if 0 <= self._enable_step < self.n_steps:
+                self._tss = StreamingTSS(dt=self.dt, n_states=self.n_steps + 1 - self._enable_step)
+        self._decide()
+
+    def _extend_timeline(
+        self,
+        timeline: list[dict],
+        values: np.ndarray,
+        last: np.ndarray | None,
+        first: int,
+        entry: Callable[[int, float, np.ndarray], dict],
+    ) -> None:
+        """Append to ``timeline`` an entry for each of ``values`` (inputs ``first``, ...) that differs from the one
+        before it (``last``: the input before ``first``; the first input of the run always has one)."""
+        with_last = values if last is None else np.concatenate((last, values))
+        offset = first - (0 if last is None else 1)
+        for i in changes(with_last):
+            if last is None or i > 0:
+                timeline.append(entry(offset + int(i), self.dt, with_last[i]))
+
+    def _decide(self) -> None:
+        """Pass on (to the TSS) or drop the |e|^2 of the states the inputs given so far decide: state k counts
+        once the controller is known to be on from step k or before, and never if the inputs up to step k + d
+        were all off."""
+        q = np.concatenate(self._undecided)
+        first = self._undecided_from
+        if self._enable_step is not None:
+            if self._tss is not None:
+                self._tss.add(q[max(self._enable_step - first, 0) :])
+            decided = len(q)
+        else:
+            decided = min(max(self._inputs - self.delay_steps - first, 0), len(q))
+        self._undecided = [q[decided:]]
+        self._undecided_from = first + decided
+
+    def facts(self) -> RunFacts:
+        """The run's facts, once all its states and inputs were given (ValueError before)."""
+        if (self._states, self._inputs) != (self.n_steps + 1, self.n_steps):
+            raise ValueError(
+                f"a run of {self.n_steps} steps has {self.n_steps + 1} states and {self.n_steps} inputs, "
+                f"given {self._states} and {self._inputs}"
+            )
+        return RunFacts(
+            n_steps=self.n_steps,
+            dt=self.dt,
+            enable_step=self._enable_step,
+            diverged_at_step=self._diverged_at,
+            tss_after_enable=None if self._tss is None else self._tss.total,
+            final_error_norm=float(np.linalg.norm(self._last_error)),
+            gains=self._gains,
+            enable=self._enable,
+        )
