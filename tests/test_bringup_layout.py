@@ -13,10 +13,10 @@ import yaml
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import NODE_PACKAGES, node_parameters, node_specs, write_parameter_files
 from colpitts_bringup.orchestration import graph_already_there
-from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, log_path, read_run
+from colpitts_bringup.run_logs import IncompleteLogError, RunLogs, log_path
 from colpitts_bringup.summary import summarize
 from colpitts_graph.container import ComponentError, load_node_class, main
-from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD
+from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD, segment_path
 from colpitts_graph.topics import RECORDER_NODE
 
 RING = ("colpitts_master", "colpitts_slave", "backstepping_controller")
@@ -48,6 +48,7 @@ def test_node_parameters_are_keyed_by_node_and_switch_on_at_the_exact_step(tmp_p
     assert controller["enable_step"] == 150 and master["steps"] == 300 and master["rtf"] == 0.0
     assert slave["initial_state"] == [1.0, 2.0, 3.0] and "initial_state" not in master
     assert {p["publish_log"] for p in (master, slave, controller)} == {str(log_path(tmp_path, n)) for n in RING}
+    assert all(p["publish_log_consumed"] for p in (master, slave, controller))  # the launcher reads as they grow
     # Matches each publisher waits for: the ring's own subscribers, and the recorder when recording.
     assert (master["min_subscribers"], slave["min_subscribers"], controller["min_subscribers"]) == (1, 2, 1)
     recording = node_parameters(RunConfig(record_dir=str(tmp_path / "bag")), log_dir=tmp_path)
@@ -76,7 +77,7 @@ def test_container_refuses_a_bad_component_in_one_line(spec, message, capsys):
 
 
 def _write(path: Path, dtype: np.dtype, rows: list[tuple]) -> None:
-    with path.open("ab") as file:
+    with segment_path(path, 0).open("ab") as file:
         file.write(np.array(rows, dtype=dtype).tobytes())
 
 
@@ -86,41 +87,51 @@ def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset(), delay: int = 
     t0, h = 100.0, 1e-3
     master = [(t0 + k * h, t0 + (k + 1) * h, k, k, 0.0, 0.0) for k in range(n + 1)]
     slave = [(t0 + k * h + (3e-4 if k - 1 in late else -3e-4), np.nan, k, 0.0, 0.0, 0.0) for k in range(n + 1)]
-    control = [(t0 + k * h, k, max(k - delay, -1), 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
+    control = [(t0 + k * h, k, k - delay if k >= delay else -1, 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
     _write(log_path(tmp_path, "colpitts_master"), STATE_RECORD, master)
     _write(log_path(tmp_path, "colpitts_slave"), STATE_RECORD, slave)
     _write(log_path(tmp_path, "backstepping_controller"), CONTROL_RECORD, control)
 
 
-def test_read_run_gives_the_published_arrays_and_the_timing(tmp_path):
+def _read(tmp_path: Path, *, n_steps: int, delay: int = 0) -> tuple:
+    logs = RunLogs.in_directory(tmp_path, n_steps=n_steps, dt=1e-3, delay_steps=delay, rtf=1.0)
+    logs.consume()
+    return logs.finish()
+
+
+def test_run_logs_give_the_published_facts_and_the_timing(tmp_path):
     _logs(tmp_path, 6, late={1, 2, 4})
-    record, stats = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
-    assert record.master[:, 0].tolist() == list(range(7)) and record.u.tolist() == [0.5 * k for k in range(6)]
-    assert record.enabled.tolist() == [False, False, True, True, True, True]
-    assert record.gains.tolist() == [[0.1, 0.0, 2.0]] * 6
+    facts, stats = _read(tmp_path, n_steps=6)
+    assert facts.enable_step == 2 and facts.final_error_norm == 6.0
+    assert facts.gains == [{"step": 0, "t": 0.0, "k1": 0.1, "k2": 0.0, "k3": 2.0}]
     assert stats["overruns"] == 3 and stats["late_episodes"] == 2 and stats["caught_up"] is True
     assert stats["lateness_ms_max"] == pytest.approx(0.3)
 
 
 def test_a_delayed_run_switches_on_at_the_step_whose_states_gave_the_first_enabled_input(tmp_path):
     _logs(tmp_path, 6, delay=2)
-    record, _ = read_run(tmp_path, n_steps=6, dt=1e-3, rtf=1.0)
-    assert record.delay_steps == 2 and record.enable_step == 0
-    assert summarize(record, stats={}, layout="composed", bag=None)["enable_step"] == 0
+    facts, _ = _read(tmp_path, n_steps=6, delay=2)
+    assert facts.enable_step == 0
+    assert summarize(facts, stats={}, layout="composed", bag=None)["enable_step"] == 0
 
 
-def test_read_run_refuses_a_log_with_a_missing_step(tmp_path):
+def test_run_logs_refuse_a_log_with_a_missing_step_or_another_delay(tmp_path):
     _logs(tmp_path, 6)
     with pytest.raises(IncompleteLogError, match="node colpitts_master logged 7 of the run's 8 messages"):
-        read_run(tmp_path, n_steps=7, dt=1e-3, rtf=1.0)
+        _read(tmp_path, n_steps=7)
+    with pytest.raises(IncompleteLogError, match="logged input 0 as computed from step 0; the run's delay is 1 steps"):
+        _read(tmp_path, n_steps=6, delay=1)
 
 
-def test_late_step_counter_reads_only_what_was_appended(tmp_path):
-    counter = LateStepCounter(tmp_path)
-    assert counter.update() == 0  # no logs yet
+def test_run_logs_count_late_steps_from_only_what_was_appended(tmp_path):
+    logs = RunLogs.in_directory(tmp_path, n_steps=8, dt=1e-3, delay_steps=0, rtf=1.0)
+    logs.consume()
+    assert logs.late == 0  # no logs yet
     _logs(tmp_path, 4, late={0, 3})
-    assert counter.update() == 2
-    assert counter.update() == 2  # nothing new, nothing counted twice
+    logs.consume()
+    assert logs.late == 2
+    logs.consume()
+    assert logs.late == 2  # nothing new, nothing counted twice
 
 
 @pytest.mark.parametrize(

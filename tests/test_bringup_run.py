@@ -23,6 +23,7 @@ from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run
 from colpitts_bringup import launcher
 from colpitts_core import cli_support
 from colpitts_core.gains import PAPER_GAINS
+from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
 
@@ -32,6 +33,7 @@ PAPER = PAPER_GAINS
 NODES = ("colpitts_master", "colpitts_slave", "backstepping_controller")
 LAYOUTS = ("composed", "separate")
 CONDITIONS_IN_PARAMS = Path(__file__).with_name("delay_in_params.yaml")
+SMALL_LOG_SEGMENTS = Path(__file__).with_name("small_log_segments.yaml")
 
 
 def launch(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
@@ -55,11 +57,13 @@ def run_json(tmp_path: Path, *args: str) -> tuple[dict, dict]:
 
 @pytest.fixture(scope="module", params=LAYOUTS)
 def paper_run(request, tmp_path_factory):
-    """The paper's scenario at h = 0.01 s: 40 s, enabled by the supervisor's service call at 10 s."""
+    """The paper's scenario at h = 0.01 s: 40 s, enabled by the supervisor's service call at 10 s; each publish log
+    in 4 segments, consumed as the run goes."""
     layout = request.param
     summary, states = run_json(
         tmp_path_factory.mktemp(f"paper_{layout}"),
         *("--rate", "100", "--duration", "40", "--enable-at", "10", "--rtf", "0", "--layout", layout),
+        *("--params", str(SMALL_LOG_SEGMENTS)),
     )
     assert summary["layout"] == layout
     return summary, states
@@ -77,6 +81,12 @@ def test_run_equals_offline_simulator_switched_on_exactly_at_enable_at(paper_run
     np.testing.assert_allclose(states["u"], offline.u, rtol=1e-9, atol=1e-12)
     assert summary["tss_after_enable"] == pytest.approx(offline.tss, rel=1e-9)
     assert summary["steps"] == 4000
+    # The summary, streamed from the logs as they grew, is what the whole published run gives, to the bit.
+    published = RunRecord(
+        dt=0.01, delay_steps=0, **{key: states[key] for key in ("master", "slave", "u", "enabled", "gains", "t")}
+    )
+    assert summary["tss_after_enable"] == tss_after_enable(published)
+    assert summary["gains"] == gains_timeline(published) and summary["enable"] == enable_timeline(published)
 
 
 def test_slave_synchronises_after_enabling(paper_run):

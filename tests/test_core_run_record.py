@@ -157,6 +157,7 @@ def test_streamed_facts_equal_the_whole_records_in_any_chunks_and_interleaving()
         assert facts.enable_step == record.enable_step
         assert facts.diverged_at_step == record.diverged_at_step
         assert facts.gains == gains_timeline(record) and facts.enable == enable_timeline(record)
+        assert (facts.master_x0, facts.slave_x0) == (tuple(record.master[0]), tuple(record.slave[0]))
         if record.diverged_at_step is None:
             assert facts.tss_after_enable == tss_after_enable(record)  # None, or the same bits
             assert facts.final_error_norm == float(np.linalg.norm(record.error[-1]))

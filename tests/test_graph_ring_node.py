@@ -13,7 +13,7 @@ from std_msgs.msg import Float64
 
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import ForeignPublisherError
-from colpitts_graph.publish_log import STATE_RECORD, read_records
+from colpitts_graph.publish_log import STATE_RECORD, RecordReader, SegmentSource
 from colpitts_graph.ring_node import RingNode
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RING_QOS
@@ -55,7 +55,7 @@ def test_a_ring_node_has_the_ring_parameters_beats_and_closes_its_log(tmp_path):
             spinner.close()
             for each in nodes:
                 each.destroy_node()
-        records = read_records(path, STATE_RECORD)
+        records = RecordReader(SegmentSource(path), STATE_RECORD).read()
         assert records["step"].tolist() == [7, 8] and records["z"].tolist() == [3.0, 6.0]
     finally:
         rclpy.shutdown()

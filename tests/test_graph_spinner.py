@@ -15,7 +15,15 @@ from std_msgs.msg import Int64
 from std_srvs.srv import Trigger
 
 from colpitts_graph.heartbeat import Heartbeat
-from colpitts_graph.publish_log import BLOCK_RECORDS, CONTROL_RECORD, STATE_RECORD, PublishLog, read_records
+from colpitts_graph.publish_log import (
+    BLOCK_RECORDS,
+    CONTROL_RECORD,
+    STATE_RECORD,
+    PublishLog,
+    RecordReader,
+    SegmentSource,
+    segment_path,
+)
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC, RING_QOS
 
@@ -198,20 +206,21 @@ def test_publish_log_round_trip_with_blocks_and_an_unflushed_tail(context, tmp_p
     path = tmp_path / "log.bin"
     node = Node("publish_log_test", parameter_overrides=[Parameter("publish_log", value=str(path))])
     log = PublishLog(node, STATE_RECORD)
+    reader = RecordReader(SegmentSource(path), STATE_RECORD)
     n = BLOCK_RECORDS + 10
     start = time.perf_counter()
     for k in range(n):  # published times within one flush period: only the full block is on disk
         log.append(start, np.nan, k, 1.0 * k, 2.0 * k, 3.0 * k)
-    on_disk = read_records(path, STATE_RECORD)
-    assert len(on_disk) == BLOCK_RECORDS
+    assert reader.read()["step"].tolist() == list(range(BLOCK_RECORDS))
     log.close()
-    records = read_records(path, STATE_RECORD)
-    assert records["step"].tolist() == list(range(n)) and records["z"][-1] == 3.0 * (n - 1)
-    middle = read_records(path, STATE_RECORD, first=5, count=3)
-    assert middle["step"].tolist() == [5, 6, 7]
-    with path.open("ab") as file:  # a record being written: not read back until it is whole
+    tail = reader.read()
+    assert tail["step"].tolist() == list(range(BLOCK_RECORDS, n)) and tail["z"][-1] == 3.0 * (n - 1)
+    with segment_path(path, 0).open("ab") as file:  # a record being written: not read until it is whole
         file.write(b"\0" * (STATE_RECORD.itemsize - 1))
-    assert len(read_records(path, STATE_RECORD)) == n
+        file.flush()
+        assert len(reader.read()) == 0
+        file.write(b"\0")
+    assert len(reader.read()) == 1
     node.destroy_node()
 
 
@@ -219,10 +228,11 @@ def test_publish_log_flushes_once_the_flush_period_has_passed(context, tmp_path)
     path = tmp_path / "control.bin"
     node = Node("publish_log_test2", parameter_overrides=[Parameter("publish_log", value=str(path))])
     log = PublishLog(node, CONTROL_RECORD)
+    reader = RecordReader(SegmentSource(path), CONTROL_RECORD)
     log.append(time.perf_counter(), 0, 0, 0.5, True, 0.1, 0.0, 2.0)
-    assert len(read_records(path, CONTROL_RECORD)) == 0
+    assert len(reader.read()) == 0
     log.append(time.perf_counter() + 1.0, 1, 1, 0.25, False, 0.1, 0.0, 2.0)  # published a second later
-    records = read_records(path, CONTROL_RECORD)
+    records = reader.read()
     assert records["u"].tolist() == [0.5, 0.25] and records["enabled"].tolist() == [True, False]
     log.close()
     node.destroy_node()

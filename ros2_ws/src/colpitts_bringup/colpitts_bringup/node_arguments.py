@@ -46,10 +46,10 @@ NODE_PACKAGES = {
 def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
     """The ring nodes' parameters as a ``--params-file`` document, keyed by the nodes' full names.
 
-    Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its
-    publish log in ``log_dir``; the controller switches on exactly at the scenario's enable step. The loop's
-    conditions go to the nodes that realise them: the delay and the noise to the controller, the slave's own
-    parameters to the slave.
+    Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its publish log in
+    ``log_dir``, which the launcher consumes as it grows; the controller switches on exactly at the scenario's
+    enable step. The loop's conditions go to the nodes that realise them: the delay and the noise to the
+    controller, the slave's own parameters to the slave.
     """
     endpoints = expected_endpoints(recording=config.record_dir is not None, viewing=config.foxglove_port is not None)
     scenario = config.scenario
@@ -59,6 +59,7 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
             "rate_hz": float(config.rate_hz),
             "min_subscribers": len(endpoints[topic][1]),
             "publish_log": str(log_path(log_dir, node)),
+            "publish_log_consumed": True,
         }
         if initial_state is not None:
             values["initial_state"] = [float(v) for v in initial_state]

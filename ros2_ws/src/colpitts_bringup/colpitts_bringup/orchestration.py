@@ -8,7 +8,8 @@ start the slave (S_0) and the master; supervise from the nodes' heartbeats
 step; notice a dead process within 0.1 s, a frozen node within
 ``FROZEN_AFTER_S``, a stalled ring within ``STALL_TIMEOUT_S``; a status line on
 a terminal); stop the ring with SIGINT (then SIGTERM, SIGKILL), the recorder
-last; read the nodes' publish logs and summarise them, and check the nodes' latched
+last; summarise the nodes' publish logs, consumed as they grew (``RunLogs``, ticked
+with every poll) and once more after the nodes closed them, and check the nodes' latched
 run parameters against the summary (``run_parameters``).
 """
 
@@ -32,10 +33,10 @@ from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import node_specs, write_parameter_files
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_dir import full_disk_note, run_directory
-from colpitts_bringup.run_logs import IncompleteLogError, LateStepCounter, read_run
+from colpitts_bringup.run_logs import IncompleteLogError, RunLogs
 from colpitts_bringup.run_parameters import parameter_differences, stated_parameters
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
-from colpitts_bringup.summary import save_states, summarize
+from colpitts_bringup.summary import StatesFile, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_core.condition_options import conditions_record
@@ -119,12 +120,12 @@ class RunDriver:
         node: SupervisorNode,
         processes: list[NodeProcess],
         *,
-        late_steps: LateStepCounter,
+        logs: RunLogs,
         status_line: StatusLine,
         discovery_end: float,
     ) -> None:
         self.config, self.node, self.processes = config, node, processes
-        self.late_steps, self.status_line = late_steps, status_line
+        self.logs, self.status_line = logs, status_line
         self.spinner = Spinner([node])
         self._enable_future = None
         self._connected = False  # set once connection_gap() is None
@@ -141,6 +142,7 @@ class RunDriver:
                 self.check_alive()
                 if self._connected:
                     self.check_heartbeats()
+                self.logs.tick()
                 if now > deadline:
                     raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
                 next_poll = now + DEATH_POLL_S
@@ -247,6 +249,7 @@ class RunDriver:
             if now >= next_poll:
                 self.check_alive()
                 self.check_heartbeats()
+                self.logs.tick()
                 steps = tuple(node.step_of(name) for name in RING_NODES)
                 if steps != progress:
                     progress, progress_at = steps, now
@@ -280,7 +283,7 @@ class RunDriver:
                 rate_hz=rate_hz,
                 error_norm=float(controller.get("error_norm", "nan")),
                 enabled=controller.get("enabled") == "True",
-                late=self.late_steps.update() if self.config.rtf > 0 else None,
+                late=self.logs.late if self.config.rtf > 0 else None,
             )
         )
 
@@ -312,6 +315,19 @@ def _interrupt(signum: int, frame: object) -> None:
     _signals_received.append(signum)
 
 
+def _run_logs(config: RunConfig, *, log_dir: Path, save_states: bool) -> RunLogs:
+    """The consumer of the run's publish logs in ``log_dir``, keeping the states there too for ``--save-states``."""
+    scenario = config.scenario
+    return RunLogs.in_directory(
+        log_dir,
+        n_steps=scenario.n_steps,
+        dt=scenario.dt,
+        delay_steps=scenario.conditions.delay_steps,
+        rtf=config.rtf,
+        states=StatesFile(log_dir, n_steps=scenario.n_steps, dt=scenario.dt) if save_states else None,
+    )
+
+
 @dataclass(frozen=True)
 class LaunchResult:
     """How a run ended: its exit status, its summary (when the run got to its last step and its logs were
@@ -338,6 +354,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
     status_line = status_line or StatusLine(sys.stdout, active=False)
     with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
+        logs = _run_logs(config, log_dir=log_dir, save_states=save_path is not None)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
             recording=config.record_dir is not None,
@@ -359,7 +376,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
             config,
             node,
             processes,
-            late_steps=LateStepCounter(log_dir),
+            logs=logs,
             status_line=status_line,
             discovery_end=discovery_end,
         )
@@ -389,20 +406,21 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
             )
             return LaunchResult(RUN_FAILED, error=ended)
         scenario = config.scenario
+        logs.consume()  # the nodes' last blocks, written as they closed
         try:
-            record, stats = read_run(log_dir, n_steps=scenario.n_steps, dt=scenario.dt, rtf=config.rtf)
+            facts, stats = logs.finish()
         except IncompleteLogError as incomplete:
             return LaunchResult(RUN_FAILED, error=f"the run is incomplete: {incomplete}")
-    bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
-    summary = summarize(record, stats=stats, layout=config.layout, bag=bag)
-    summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
-    summary["enable_response"] = driver.enable_message
-    if save_path is not None:
-        try:  # checked writable before the run: the disk may have filled since
-            save_states(save_path, record)
-        except OSError as error:
-            return LaunchResult(RUN_FAILED, summary, f"--save-states: cannot write {save_path}: {error.strerror}")
-    stated = stated_parameters(config, log_dir=log_dir, record=record)
+        bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
+        summary = summarize(facts, stats=stats, layout=config.layout, bag=bag)
+        summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
+        summary["enable_response"] = driver.enable_message
+        if save_path is not None:  # from the run's directory, where the states were kept as they came
+            try:  # checked writable before the run: the disk may have filled since
+                logs.states.save(save_path)
+            except OSError as error:
+                return LaunchResult(RUN_FAILED, summary, f"--save-states: cannot write {save_path}: {error.strerror}")
+    stated = stated_parameters(config, log_dir=log_dir, facts=facts)
     if differences := parameter_differences(stated, node.run_parameters):
         return LaunchResult(RUN_FAILED, summary, f"the run is not the one its summary states: {'; '.join(differences)}")
     if summary["diverged_at_step"] is not None:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from colpitts_bringup.run_logs import LOG_RECORDS
 from colpitts_core.cli_support import free_bytes
+from colpitts_graph.publish_log import BLOCK_RECORDS, SEGMENT_RECORDS
 
 RUN_DIR_PREFIX = "colpitts_run_"
 _RUN_DIR_NAME = re.compile(rf"{RUN_DIR_PREFIX}(\d+)_")
@@ -36,8 +37,10 @@ def disk_message(path: Path, error: OSError | None = None) -> str:
 
 
 def log_bytes(n_steps: int) -> int:
-    """What the nodes' publish logs of a run of ``n_steps`` steps take on disk: a record per message and node."""
-    return (n_steps + 1) * sum(record.itemsize for record in LOG_RECORDS.values())
+    """The most the nodes' publish logs of a run of ``n_steps`` steps take on disk at once: a record per message
+    and node, but no more than two segments and a block of each, which the launcher consumes as they grow."""
+    records = min(n_steps + 1, 2 * SEGMENT_RECORDS + BLOCK_RECORDS)
+    return records * sum(record.itemsize for record in LOG_RECORDS.values())
 
 
 def _launcher_alive(pid: int) -> bool:

@@ -17,18 +17,18 @@ import numpy as np
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import node_parameters
 from colpitts_bringup.supervisor import RING_NODES
-from colpitts_core.run_record import RunRecord
+from colpitts_core.run_record import RunFacts
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE, absolute_name
 
 
-def stated_parameters(config: RunConfig, *, log_dir: Path, record: RunRecord) -> dict[str, dict[str, object]]:
+def stated_parameters(config: RunConfig, *, log_dir: Path, facts: RunFacts) -> dict[str, dict[str, object]]:
     """node -> {parameter: value} the summary states the run had: each parameter the launcher set, the controller's
     gains at step 0 and the oscillators' initial states, as the nodes logged them."""
     document = node_parameters(config, log_dir=log_dir)
     stated = {node: dict(document[absolute_name(node, config.namespace)]["ros__parameters"]) for node in RING_NODES}
-    stated[CONTROLLER_NODE] |= dict(zip(("k1", "k2", "k3"), (float(g) for g in record.gains[0])))
-    stated[MASTER_NODE]["initial_state"] = [float(v) for v in record.master[0]]
-    stated[SLAVE_NODE]["initial_state"] = [float(v) for v in record.slave[0]]
+    stated[CONTROLLER_NODE] |= {gain: facts.gains[0][gain] for gain in ("k1", "k2", "k3")}
+    stated[MASTER_NODE]["initial_state"] = list(facts.master_x0)
+    stated[SLAVE_NODE]["initial_state"] = list(facts.slave_x0)
     return stated
 
 

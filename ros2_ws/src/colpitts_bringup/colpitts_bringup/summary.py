@@ -1,63 +1,94 @@
-"""The summary of a run as the nodes published it (a ``colpitts_core.run_record.RunRecord`` from their publish
-logs), with its timing figures.
+"""The summary of a run as the nodes published it, from what its publish logs held, a chunk at a time.
 
-Everything here is pure: arrays in, plain values out. The run's facts (enable
-step, timelines, the TSS after enabling, divergence) are the record's, as in
-the analysis of a bag; the TSS equals the offline simulator's for the same
-schedule when the run is the same scheme.
+The run's facts (enable step, timelines, the TSS after enabling, divergence)
+come from ``colpitts_core.run_record.StreamingRunFacts``, equal to those of the
+run's ``RunRecord``, as in the analysis of a bag; the TSS equals the offline
+simulator's for the same schedule when the run is the same scheme. The timing
+figures come from ``StreamingTiming``; the states the user asked to keep
+(``--save-states``) from ``StatesFile``. Each takes chunks and keeps bounded
+memory (``StatesFile`` keeps the states on disk).
 """
 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
+from numpy.lib.format import open_memmap
 
-from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
-
-
-def late_steps(*, finished: np.ndarray, deadline: np.ndarray) -> np.ndarray:
-    """Which steps finished after their deadline: ``finished[k] > deadline[k]``, elementwise (the overruns)."""
-    return finished > deadline
+from colpitts_bringup.latency import LatencyHistogram
+from colpitts_core.run_record import RunFacts
 
 
-def timing_stats(*, released: np.ndarray, deadline: np.ndarray, finished: np.ndarray, rtf: float) -> dict:
-    """Rate, lateness and latency of a run of N steps from the nodes' publish times (one monotonic clock).
+class StreamingTiming:
+    """Rate, lateness and latency of a run of N steps from the nodes' publish times (one monotonic clock), given
+    a chunk of steps at a time, in order.
+
+    Step k is released when M_k is published (the master's log), due at its deadline t0 + (k + 1) h / rtf (the
+    master's log; NaN as fast as possible), finished when S_{k+1} is published (the slave's log). Its latency is
+    finished - released; it is late (an overrun) if finished > deadline. The latency percentiles are
+    ``LatencyHistogram``'s (to 0.5 µs below 65 ms); every other figure is exact.
 
     Parameters
     ----------
-    released : ndarray, shape (N,)
-        When M_k was published (the master's log), k = 0..N-1.
-    deadline : ndarray, shape (N,)
-        When step k had to be finished, t0 + (k + 1) h / rtf (the master's log; NaN as fast as possible).
-    finished : ndarray, shape (N,)
-        When S_{k+1} was published (the slave's log): step k is finished then. Its latency is
-        ``finished - released``; it is late (an overrun) if ``finished > deadline``.
     rtf : float
         Real-time factor, 0 = as fast as possible (no deadlines: the lateness figures are None).
     """
-    latency_ms = 1e3 * (finished - released)
-    n = len(finished)
-    wall = float(finished[-1] - released[0]) if n else 0.0
-    stats = {
-        "achieved_rate_hz": n / wall if wall > 0 else None,
-        "wall_time_s": wall,
-        "rtf": rtf,
-        "overruns": None,
-        "late_episodes": None,
-        "lateness_ms_max": None,
-        "caught_up": None,
-        "latency_ms_p50": float(np.percentile(latency_ms, 50)) if n else None,
-        "latency_ms_p99": float(np.percentile(latency_ms, 99)) if n else None,
-        "latency_ms_max": float(latency_ms.max()) if n else None,
-    }
-    if rtf > 0 and n:
-        late = late_steps(finished=finished, deadline=deadline)
-        stats["overruns"] = int(np.count_nonzero(late))
-        stats["late_episodes"] = int(late[0]) + int(np.count_nonzero(late[1:] & ~late[:-1]))
-        stats["lateness_ms_max"] = float(1e3 * np.max(finished - deadline))  # < 0: every step early
-        stats["caught_up"] = not bool(late[-1])  # back on schedule after the last late episode
-    return stats
+
+    def __init__(self, *, rtf: float) -> None:
+        self.rtf = rtf
+        self.steps = 0
+        self.overruns = 0  # so far: the status line's count
+        self._first_released: float | None = None
+        self._last_finished = 0.0
+        self._latency = LatencyHistogram()
+        self._latency_max = -math.inf
+        self._episodes = 0
+        self._last_late = False
+        self._worst = np.float64(-np.inf)  # the largest finished - deadline (s)
+
+    def add(self, *, released: np.ndarray, deadline: np.ndarray, finished: np.ndarray) -> None:
+        """The next steps' release times, deadlines and finish times, shape (m,) each."""
+        if not len(finished):
+            return
+        if self._first_released is None:
+            self._first_released = float(released[0])
+        self._last_finished = float(finished[-1])
+        latency_ms = 1e3 * (finished - released)
+        self._latency.add(latency_ms)
+        self._latency_max = max(self._latency_max, float(latency_ms.max()))
+        if self.rtf > 0:
+            late = finished > deadline
+            self.overruns += int(np.count_nonzero(late))
+            self._episodes += int(np.count_nonzero(late & ~np.concatenate(([self._last_late], late[:-1]))))
+            self._last_late = bool(late[-1])
+            self._worst = np.maximum(self._worst, np.max(finished - deadline))
+        self.steps += len(finished)
+
+    def stats(self) -> dict:
+        """The figures of the steps so far (``TIMING_KEYS``)."""
+        n = self.steps
+        wall = self._last_finished - self._first_released if n else 0.0
+        stats = {
+            "achieved_rate_hz": n / wall if wall > 0 else None,
+            "wall_time_s": wall,
+            "rtf": self.rtf,
+            "overruns": None,
+            "late_episodes": None,
+            "lateness_ms_max": None,
+            "caught_up": None,
+            "latency_ms_p50": self._latency.percentile(50),
+            "latency_ms_p99": self._latency.percentile(99),
+            "latency_ms_max": self._latency_max if n else None,
+        }
+        if self.rtf > 0 and n:
+            stats["overruns"] = self.overruns
+            stats["late_episodes"] = self._episodes
+            stats["lateness_ms_max"] = float(1e3 * self._worst)  # < 0: every step early
+            stats["caught_up"] = not self._last_late  # back on schedule after the last late episode
+        return stats
 
 
 TIMING_KEYS = (
@@ -74,21 +105,21 @@ TIMING_KEYS = (
 )
 
 
-def summarize(record: RunRecord, *, stats: dict, layout: str, bag: str | None) -> dict:
-    """The run summary: the scheme's figures from ``record``, the timing ones from ``timing_stats``."""
-    diverged = record.diverged_at_step
+def summarize(facts: RunFacts, *, stats: dict, layout: str, bag: str | None) -> dict:
+    """The run summary: the scheme's figures from ``facts``, the timing ones from ``StreamingTiming.stats``."""
+    diverged = facts.diverged_at_step
     return {
         "layout": layout,
-        "steps": record.n_steps,
-        "dt": record.dt,
-        "enable_step": record.enable_step,
+        "steps": facts.n_steps,
+        "dt": facts.dt,
+        "enable_step": facts.enable_step,
         "diverged_at_step": diverged,  # then the figures of the error are null: JSON has no inf or NaN
-        "tss_after_enable": None if diverged is not None else tss_after_enable(record),
-        "final_error_norm": None if diverged is not None else float(np.linalg.norm(record.error[-1])),
+        "tss_after_enable": None if diverged is not None else facts.tss_after_enable,
+        "final_error_norm": None if diverged is not None else facts.final_error_norm,
         **{key: stats.get(key) for key in TIMING_KEYS},
         "bag": bag,
-        "gains": gains_timeline(record),
-        "enable": enable_timeline(record),
+        "gains": facts.gains,
+        "enable": facts.enable,
     }
 
 
@@ -123,8 +154,44 @@ def format_text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def save_states(path: str, record: RunRecord) -> None:
-    """Write the published arrays to ``path`` (.npz), each under its field's name: t, master, slave, u, enabled,
-    gains, dt."""
-    fields = ("t", "master", "slave", "u", "enabled", "gains", "dt")
-    np.savez(path, **{name: getattr(record, name) for name in fields})
+class StatesFile:
+    """The published arrays that ``--save-states`` writes, filled a chunk at a time into memory-mapped .npy files
+    in ``directory`` (the run's temporary directory: disk, not memory, proportional to the run, reserved as they
+    are made), then written to the user's .npz by ``save``: t, master, slave, u, enabled, gains, dt, as a
+    ``RunRecord`` of the run has them."""
+
+    def __init__(self, directory: Path, *, n_steps: int, dt: float) -> None:
+        self.dt = dt
+        shapes = {
+            "t": ((n_steps + 1,), np.float64),
+            "master": ((n_steps + 1, 3), np.float64),
+            "slave": ((n_steps + 1, 3), np.float64),
+            "u": ((n_steps,), np.float64),
+            "enabled": ((n_steps,), np.bool_),
+            "gains": ((n_steps, 3), np.float64),
+        }
+        self._arrays = {}
+        for name, (shape, dtype) in shapes.items():
+            path = directory / f"saved_{name}.npy"
+            self._arrays[name] = open_memmap(path, mode="w+", dtype=dtype, shape=shape)
+            # Its disk reserved now: a full disk is an OSError here (ENOSPC), not a SIGBUS when a page is written.
+            with path.open("r+b") as file:
+                os.posix_fallocate(file.fileno(), 0, path.stat().st_size)
+
+    def add_states(self, first: int, master: np.ndarray, slave: np.ndarray) -> None:
+        """The states of steps ``first``, ``first + 1``, ..., shape (m, 3) each."""
+        end = first + len(master)
+        self._arrays["t"][first:end] = np.arange(first, end) * self.dt
+        self._arrays["master"][first:end] = master
+        self._arrays["slave"][first:end] = slave
+
+    def add_inputs(self, first: int, u: np.ndarray, enabled: np.ndarray, gains: np.ndarray) -> None:
+        """The inputs of steps ``first``, ``first + 1``, ...: u (m,), enabled (m,), gains (m, 3)."""
+        end = first + len(u)
+        self._arrays["u"][first:end] = u
+        self._arrays["enabled"][first:end] = enabled
+        self._arrays["gains"][first:end] = gains
+
+    def save(self, path: str) -> None:
+        """Write the .npz (numpy copies each array to it in blocks: memory stays bounded)."""
+        np.savez(path, **self._arrays, dt=self.dt)

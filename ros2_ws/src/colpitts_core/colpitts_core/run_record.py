@@ -158,7 +158,8 @@ class RunFacts:
     """The facts of a whole run that its summary states, as ``RunRecord``'s functions give them.
 
     ``enable_step``, ``diverged_at_step``, ``tss_after_enable`` (None without an enable step before the last
-    state), ``final_error_norm`` (|e_N|, not finite after a divergence), the gains and enable timelines.
+    state), ``final_error_norm`` (|e_N|, not finite after a divergence), the gains and enable timelines, the
+    initial states of master and slave (step 0's).
     """
 
     n_steps: int
@@ -169,6 +170,8 @@ class RunFacts:
     final_error_norm: float
     gains: list[dict]
     enable: list[dict]
+    master_x0: tuple[float, ...]
+    slave_x0: tuple[float, ...]
 
 
 class StreamingRunFacts:
@@ -195,6 +198,7 @@ class StreamingRunFacts:
         self._states = 0  # states given so far (steps 0.._states-1)
         self._inputs = 0
         self._last_error = np.full(3, np.nan)
+        self._x0: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
         self._diverged_at: int | None = None
         self._enable_step: int | None = None
         self._tss: StreamingTSS | None = None
@@ -214,6 +218,8 @@ class StreamingRunFacts:
             self._diverged_at = self._states + int(bad[0])
         if len(q):
             self._last_error = np.asarray(master[-1], dtype=float) - np.asarray(slave[-1], dtype=float)
+        if len(q) and self._states == 0:
+            self._x0 = tuple(map(float, master[0])), tuple(map(float, slave[0]))
         self._states += len(q)
         self._undecided.append(q)
         self._decide()
@@ -280,4 +286,6 @@ class StreamingRunFacts:
             final_error_norm=float(np.linalg.norm(self._last_error)),
             gains=self._gains,
             enable=self._enable,
+            master_x0=self._x0[0],
+            slave_x0=self._x0[1],
         )
