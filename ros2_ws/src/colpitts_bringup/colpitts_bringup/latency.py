@@ -49,11 +49,14 @@ def _order_statistic(pages: dict[int, np.ndarray], rank: int) -> float:
 
 def _count(pages: dict[int, np.ndarray], us: np.ndarray) -> None:
     """Count the whole-microsecond values ``us`` (int64, >= 0) into ``pages``."""
+    if not us.size:
+        return
     index = _bin_index(us)
     page_of = index // PAGE_BINS
     for page in np.unique(page_of).tolist():
-        counts = pages.setdefault(page, np.zeros(PAGE_BINS, dtype=np.int64))
-        np.add.at(counts, index[page_of == page] - page * PAGE_BINS, 1)
+        if page not in pages:
+            pages[page] = np.zeros(PAGE_BINS, dtype=np.int64)
+        np.add.at(pages[page], index[page_of == page] - page * PAGE_BINS, 1)
 
 
 class LatencyHistogram:
