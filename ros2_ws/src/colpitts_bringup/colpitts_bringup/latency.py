@@ -53,7 +53,9 @@ def _count(pages: dict[int, np.ndarray], us: np.ndarray) -> None:
         return
     index = _bin_index(us)
     page_of = index // PAGE_BINS
-    for page in np.unique(page_of).tolist():
+    for page in range(int(page_of.min()), int(page_of.max()) + 1):  # one or two, mostly
+        if not np.any(page_of == page):
+            continue
         if page not in pages:
             pages[page] = np.zeros(PAGE_BINS, dtype=np.int64)
         np.add.at(pages[page], index[page_of == page] - page * PAGE_BINS, 1)

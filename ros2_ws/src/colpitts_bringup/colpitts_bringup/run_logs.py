@@ -3,7 +3,7 @@
 The master's and the slave's logs hold every state they published, the
 controller's every input with its gains; one directory per run holds their
 segment files. ``RunLogs`` takes what each log has gained since the last look
-(the launcher looks every 0.1 s, and once more after the run), checks it, folds
+(the launcher looks once a second, and once more after the run), checks it, folds
 it into the running figures (``StreamingRunFacts``, ``StreamingTiming``, and the
 states for ``--save-states`` if asked) and lets the source delete what was read.
 No ring message is received by the launcher, the logs take bounded disk, and the
@@ -15,6 +15,7 @@ source of the same bytes (a node on another host streaming its log) tomorrow.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -28,6 +29,9 @@ from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
 LOG_RECORDS = {MASTER_NODE: STATE_RECORD, SLAVE_NODE: STATE_RECORD, CONTROLLER_NODE: CONTROL_RECORD}
 STATE_FIELDS = ("x", "y", "z")
 GAIN_FIELDS = ("k1", "k2", "k3")
+# How often the launcher takes what the logs gained while the run goes: the status line's period. A segment lasts
+# 6.5 s at 10,000 steps/s, so the nodes never wait for it; each look costs ~1 ms whatever it takes.
+CONSUME_PERIOD_S = 1.0
 
 
 class IncompleteLogError(RuntimeError):
@@ -84,6 +88,7 @@ class RunLogs:
         self.timing = StreamingTiming(rtf=rtf)
         self.states = states
         self._error: IncompleteLogError | None = None
+        self._consumed_at = -float("inf")
 
     @classmethod
     def in_directory(cls, log_dir: Path, **run: object) -> RunLogs:
@@ -95,12 +100,18 @@ class RunLogs:
         """Steps finished late so far (the status line's)."""
         return self.timing.overruns
 
+    def tick(self) -> None:
+        """``consume`` if ``CONSUME_PERIOD_S`` have passed since the last time (the driver ticks with every poll)."""
+        if time.monotonic() - self._consumed_at >= CONSUME_PERIOD_S:
+            self.consume()
+
     def consume(self) -> None:
         """Take what each log gained since the last call. A log that is not the run's is noted (``finish`` raises
         it); its bytes are still taken, so that its source can free them."""
+        self._consumed_at = time.monotonic()
         for node, reader in self._readers.items():
             records = reader.read()
-            if self._error is None:
+            if len(records) and self._error is None:
                 try:
                     self._take(node, records)
                 except IncompleteLogError as error:
