@@ -16,15 +16,7 @@ from rclpy.parameter import Parameter
 from colpitts_bringup.run_logs import RunLogs, log_path
 from colpitts_bringup.summary import StatesFile
 from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
-from colpitts_graph.publish_log import (
-    BLOCK_RECORDS,
-    CONTROL_RECORD,
-    STATE_RECORD,
-    PublishLog,
-    RecordReader,
-    SegmentSource,
-    segment_path,
-)
+from colpitts_graph import publish_log
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
 
 RING = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
@@ -37,15 +29,15 @@ def _run(n: int, *, seed: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     k = np.arange(n + 1)
     t0 = 1000.0
-    master = np.zeros(n + 1, STATE_RECORD)
+    master = np.zeros(n + 1, publish_log.STATE_RECORD)
     master["published"], master["deadline"], master["step"] = t0 + (k - 10) * DT, t0 + (k + 1) * DT, k
-    slave = np.zeros(n + 1, STATE_RECORD)
+    slave = np.zeros(n + 1, publish_log.STATE_RECORD)
     slave["published"] = t0 + k * DT - 4e-4 + (rng.random(n + 1) < 0.01) * rng.exponential(2e-3, n + 1)
     slave["deadline"], slave["step"] = np.nan, k
     for name in ("x", "y", "z"):
         master[name] = rng.normal(size=n + 1)
         slave[name] = master[name] + rng.normal(size=n + 1) * np.exp(-k / 500)
-    control = np.zeros(n, CONTROL_RECORD)
+    control = np.zeros(n, publish_log.CONTROL_RECORD)
     control["published"], control["step"] = t0 + k[:-1] * DT, k[:-1]
     control["measured"] = np.where(k[:-1] >= DELAY, k[:-1] - DELAY, -1)
     control["enabled"] = k[:-1] >= 300 + DELAY
@@ -121,18 +113,18 @@ def test_the_streamed_summary_equals_the_whole_logs_whatever_the_chunks(seed, tm
     assert float(saved["dt"]) == DT
 
 
-def _writers(log_dir: Path, segment: int) -> tuple[list[Node], dict[str, PublishLog]]:
+def _writers(log_dir: Path, segment: int) -> tuple[list[Node], dict[str, publish_log.PublishLog]]:
     """The three nodes' publish logs in ``log_dir``, ``segment`` records per file. They do not wait for their
     reader (the launcher's nodes would): the bound must hold by the consumer alone, and a consumer that did not
     delete fails the test instead of hanging it."""
     nodes, writers = [], {}
-    for node_name, dtype in zip(RING, (STATE_RECORD, STATE_RECORD, CONTROL_RECORD)):
+    for node_name, dtype in zip(RING, (publish_log.STATE_RECORD, publish_log.STATE_RECORD, publish_log.CONTROL_RECORD)):
         overrides = [
             Parameter("publish_log", value=str(log_path(log_dir, node_name))),
             Parameter("publish_log_segment", value=segment),
         ]
         nodes.append(Node(f"{node_name}_log", parameter_overrides=overrides))
-        writers[node_name] = PublishLog(nodes[-1], dtype)
+        writers[node_name] = publish_log.PublishLog(nodes[-1], dtype)
     return nodes, writers
 
 
@@ -141,12 +133,14 @@ def _disk(log_dir: Path) -> int:
 
 
 def test_a_long_runs_logs_take_at_most_two_segments_of_disk_while_the_launcher_consumes_them(context, tmp_path):
-    n, segment = 30_000, BLOCK_RECORDS  # 30 segments of each log
+    n, segment = 30_000, publish_log.BLOCK_RECORDS  # 30 segments of each log
     run = _run(n, seed=3)
     nodes, writers = _writers(tmp_path, segment)
     logs = RunLogs.in_directory(tmp_path, n_steps=n, dt=DT, delay_steps=DELAY, rtf=1.0)
     # Two segments of each log, and one block more at shutdown.
-    bound = (2 * segment + BLOCK_RECORDS) * (2 * STATE_RECORD.itemsize + CONTROL_RECORD.itemsize)
+    bound = (2 * segment + publish_log.BLOCK_RECORDS) * (
+        2 * publish_log.STATE_RECORD.itemsize + publish_log.CONTROL_RECORD.itemsize
+    )
     largest, segments = 0, set()
     try:
         for k in range(n + 1):  # in the ring's order: M_k, U_k, S_{k+1}; the launcher looks every 500 steps
@@ -173,12 +167,12 @@ def test_a_long_runs_logs_take_at_most_two_segments_of_disk_while_the_launcher_c
 def test_a_node_waits_for_a_lagging_reader_instead_of_a_third_segment(context, tmp_path):
     overrides = [
         Parameter("publish_log", value=str(tmp_path / "log.bin")),
-        Parameter("publish_log_segment", value=BLOCK_RECORDS),
+        Parameter("publish_log_segment", value=publish_log.BLOCK_RECORDS),
         Parameter("publish_log_consumed", value=True),
     ]
     node = Node("lagging_reader_log", parameter_overrides=overrides)
-    writer = PublishLog(node, STATE_RECORD)
-    n = 5 * BLOCK_RECORDS
+    writer = publish_log.PublishLog(node, publish_log.STATE_RECORD)
+    n = 5 * publish_log.BLOCK_RECORDS
 
     def write() -> None:
         for k in range(n):
@@ -188,19 +182,19 @@ def test_a_node_waits_for_a_lagging_reader_instead_of_a_third_segment(context, t
     thread = threading.Thread(target=write)
     thread.start()
     try:
-        full = 2 * BLOCK_RECORDS * STATE_RECORD.itemsize
+        full = 2 * publish_log.BLOCK_RECORDS * publish_log.STATE_RECORD.itemsize
         while _disk(tmp_path) < full and thread.is_alive():  # until the writer has filled two segments
             time.sleep(0.01)
         time.sleep(0.2)  # room to begin a third, had it not waited
         assert thread.is_alive() and sorted(p.name for p in tmp_path.iterdir()) == ["log.bin.0", "log.bin.1"]
-        reader = RecordReader(SegmentSource(tmp_path / "log.bin"), STATE_RECORD)
+        reader = publish_log.RecordReader(publish_log.SegmentSource(tmp_path / "log.bin"), publish_log.STATE_RECORD)
         steps = []
         while thread.is_alive() or not steps or steps[-1] < n - 1:
             steps += reader.read()["step"].tolist()
             assert len(list(tmp_path.iterdir())) <= 2
             time.sleep(0.01)
         assert steps == list(range(n))
-        assert not segment_path(tmp_path / "log.bin", 3).exists()  # read and deleted: only the last is left
+        assert not publish_log.segment_path(tmp_path / "log.bin", 3).exists()  # read and deleted: only the last is left
     finally:
         thread.join(timeout=60)
         node.destroy_node()
