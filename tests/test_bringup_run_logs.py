@@ -87,6 +87,9 @@ class _Trickle:
     def __init__(self, data: bytes, rng: np.random.Generator) -> None:
         self.data, self.rng, self.sent = data, rng, 0
 
+    def wants_reading(self) -> bool:
+        return self.sent < len(self.data)
+
     def read(self) -> bytes:
         size = int(self.rng.choice([0, 1, 7, 48, 1000, 20_000]))
         chunk = self.data[self.sent : self.sent + size]
@@ -143,7 +146,7 @@ def test_a_long_runs_logs_take_at_most_two_segments_of_disk_while_the_launcher_c
     )
     largest, segments = 0, set()
     try:
-        for k in range(n + 1):  # in the ring's order: M_k, U_k, S_{k+1}; the launcher looks every 500 steps
+        for k in range(n + 1):  # in the ring's order: M_k, U_k, S_{k+1}; the launcher polls every 500 steps
             writers[MASTER_NODE].append(*run[MASTER_NODE][k].tolist())
             if k < n:
                 writers[CONTROLLER_NODE].append(*run[CONTROLLER_NODE][k].tolist())
@@ -151,7 +154,7 @@ def test_a_long_runs_logs_take_at_most_two_segments_of_disk_while_the_launcher_c
             if k % 500 == 0:
                 largest = max(largest, _disk(tmp_path))
                 segments |= {path.name for path in tmp_path.iterdir()}
-                logs.consume()
+                logs.tick()  # as the launcher's driver: it reads at once a log that has ended a segment
     finally:
         for writer in writers.values():
             writer.close()

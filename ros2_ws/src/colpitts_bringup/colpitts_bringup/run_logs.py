@@ -29,8 +29,9 @@ from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
 LOG_RECORDS = {MASTER_NODE: STATE_RECORD, SLAVE_NODE: STATE_RECORD, CONTROLLER_NODE: CONTROL_RECORD}
 STATE_FIELDS = ("x", "y", "z")
 GAIN_FIELDS = ("k1", "k2", "k3")
-# How often the launcher takes what the logs gained while the run goes: the status line's period. A segment lasts
-# 6.5 s at 10,000 steps/s, so the nodes never wait for it; each look costs ~1 ms whatever it takes.
+# How often the launcher takes what the logs gained while the run goes: the status line's period (each look costs
+# about a millisecond whatever it takes). It looks at once, at its next poll, when a log has ended a segment: a node
+# waits for that segment's deletion only if it fills the next one within a poll (65,536 records in 0.1 s).
 CONSUME_PERIOD_S = 1.0
 
 
@@ -101,8 +102,10 @@ class RunLogs:
         return self.timing.overruns
 
     def tick(self) -> None:
-        """``consume`` if ``CONSUME_PERIOD_S`` have passed since the last time (the driver ticks with every poll)."""
-        if time.monotonic() - self._consumed_at >= CONSUME_PERIOD_S:
+        """``consume`` if ``CONSUME_PERIOD_S`` have passed since the last time, or a log wants reading (it ended a
+        segment); the driver ticks with every poll."""
+        due = time.monotonic() - self._consumed_at >= CONSUME_PERIOD_S
+        if due or any(reader.source.wants_reading() for reader in self._readers.values()):
             self.consume()
 
     def consume(self) -> None:

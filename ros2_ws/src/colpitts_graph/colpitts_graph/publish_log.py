@@ -142,9 +142,12 @@ class PublishLog:
 
 class ByteSource(Protocol):
     """Where the bytes of a publish log come from: ``read`` returns those that came since the last call, in
-    order (b'' if none)."""
+    order (b'' if none); ``wants_reading`` says whether it holds what a read would free (its writer may be
+    waiting for that)."""
 
     def read(self) -> bytes: ...
+
+    def wants_reading(self) -> bool: ...
 
 
 class SegmentSource:
@@ -155,6 +158,11 @@ class SegmentSource:
         self._base = base
         self._index = 0
         self._file: BinaryIO | None = None
+
+    def wants_reading(self) -> bool:
+        """Whether the segment being read has ended (the next one has begun): a read would delete it, and the node
+        waits for that before it begins another."""
+        return segment_path(self._base, self._index + 1).exists()
 
     def read(self) -> bytes:
         """The bytes appended since the last call (b'' while the log has not begun)."""
