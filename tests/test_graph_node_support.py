@@ -72,10 +72,9 @@ def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_
         spinner.close()
         for node in nodes:
             node.destroy_node()
-    assert str(raised.value) == (
-        f"a foreign publisher on {topic}: node /elsewhere/own_publisher (only /own_publisher may publish there); "
-        "stopping"
-    )
+    message = str(raised.value)
+    assert message.startswith(f"a foreign publisher on {topic}: node /elsewhere/own_publisher (GID ")
+    assert message.endswith(") (only /own_publisher may publish there); stopping")
     assert raised.value.node_name == "guarded"
 
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from colpitts_bringup.config import DISCOVERY_S, LAYOUTS, RunConfig
+from colpitts_bringup.liveness import DEFAULT_HANG_TIMEOUT_S, STOPPED_AFTER_S
 from colpitts_core.cli_support import (
     ArgumentParser,
     check_ros_domain_id,
@@ -137,6 +138,15 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         help=f"look this long for another graph on the domain before the ring starts (default {DISCOVERY_S} s: "
         "Fast DDS re-announces participants every 3 s); shorter only on a domain known to be this run's alone",
     )
+    parser.add_argument(
+        "--hang-timeout",
+        type=finite_float,
+        default=DEFAULT_HANG_TIMEOUT_S,
+        metavar="S",
+        help=f"end the run when a node sent no heartbeat for S seconds and its process did not run meanwhile "
+        f"(default {DEFAULT_HANG_TIMEOUT_S:g}); a stopped process is named after {STOPPED_AFTER_S:g} s, and a slow "
+        "one (it runs, its heartbeats are late) never",
+    )
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
     add_condition_options(parser)
@@ -175,6 +185,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         lead=args.lead,
         priority=args.priority,
         discovery_window_s=args.discovery_window,
+        hang_timeout_s=args.hang_timeout,
         namespace=args.namespace,
         params_file=args.params,
         record_dir=args.record,

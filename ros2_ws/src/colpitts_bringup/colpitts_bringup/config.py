@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from rclpy.exceptions import NameValidationException
 from rclpy.validate_namespace import validate_namespace
 
+from colpitts_bringup.liveness import DEFAULT_HANG_TIMEOUT_S, HANG_TIMEOUT_RANGE_S
 from colpitts_bringup.params_file import check_params_file
 from colpitts_core.checks import integer, is_finite_real
 from colpitts_core.conditions import IDEAL, Conditions
@@ -48,6 +49,7 @@ class RunConfig:
     lead: int = DEFAULT_LEAD
     priority: int = 0
     discovery_window_s: float = DISCOVERY_S
+    hang_timeout_s: float = DEFAULT_HANG_TIMEOUT_S
     namespace: str = "/"
     params_file: str | None = None
     record_dir: str | None = None
@@ -78,6 +80,9 @@ class RunConfig:
             raise ValueError(f"--rtf must be >= 0 (0 = as fast as possible), got {self.rtf!r}")
         if not 0 <= self.discovery_window_s <= 60:
             raise ValueError(f"--discovery-window must lie in [0, 60] s, got {self.discovery_window_s!r}")
+        low_s, high_s = HANG_TIMEOUT_RANGE_S
+        if not low_s <= self.hang_timeout_s <= high_s:
+            raise ValueError(f"--hang-timeout must lie in [{low_s:g}, {high_s:g}] s, got {self.hang_timeout_s!r}")
         if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
             raise ValueError(f"--foxglove: a port is 0..65535 (0: any free one), got {self.foxglove_port}")
         if not 0 < self.foxglove_rate_hz < float("inf"):

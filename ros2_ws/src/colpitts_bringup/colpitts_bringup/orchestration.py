@@ -5,12 +5,14 @@ wait until the graph is connected (polling services and endpoints, no fixed
 sleeps) and the discovery window is over; enable at once if --enable-at is 0;
 start the slave (S_0) and the master; supervise from the nodes' heartbeats
 (enable ahead of --enable-at, which the controller applies exactly at that
-step; notice a dead process within 0.1 s, a frozen node within
-``FROZEN_AFTER_S``, a stalled ring within ``STALL_TIMEOUT_S``; a status line on
-a terminal); stop the ring with SIGINT (then SIGTERM, SIGKILL), the recorder
-last; summarise the nodes' publish logs, consumed as they grew (``RunLogs``, ticked
-with every poll) and once more after the nodes closed them, and check the nodes' latched
-run parameters against the summary (``run_parameters``).
+step; notice a dead process within 0.1 s, a stopped or hung one
+(``colpitts_bringup.liveness``), a publisher on the graph's topics or a node
+under one of its names that is not the run's own (``colpitts_graph.identity``),
+a stalled ring within ``STALL_TIMEOUT_S``; a status line on a terminal); stop
+the ring with SIGINT (then SIGTERM, SIGKILL), the recorder last; summarise the
+nodes' publish logs, consumed as they grew (``RunLogs``, ticked with every poll)
+and once more after the nodes closed them, and check the nodes' latched run
+parameters against the summary (``run_parameters``).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.config import RunConfig
+from colpitts_bringup.liveness import LivenessWatch, WatchedProcess
 from colpitts_bringup.node_arguments import node_specs, write_parameter_files
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_dir import full_disk_note, run_directory
@@ -57,7 +60,6 @@ CONNECT_TIMEOUT_S = 60.0
 STALL_TIMEOUT_S = 10.0
 SERVICE_TIMEOUT_S = 10.0
 DEATH_POLL_S = 0.1
-FROZEN_AFTER_S = 0.9  # a heartbeat comes every 0.1 s; checked every DEATH_POLL_S, so noticed within 1 s
 ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
 # The launcher looks PRE_SPAWN_LOOK_S for another graph before it starts any process, and again until the
 # discovery window (``RunConfig.discovery_window_s``) is over before it starts the ring.
@@ -129,19 +131,32 @@ class RunDriver:
         self.spinner = Spinner([node])
         self._enable_future = None
         self._connected = False  # set once connection_gap() is None
+        self._watching = False  # set once the discovery window is over: the run's own endpoints are known
         self.discovery_end = discovery_end
+        self._own_nodes = {SUPERVISOR_NODE, *(name for process in processes for name in process.spec.nodes)}
+        self.liveness = LivenessWatch(
+            [
+                WatchedProcess(p.spec.label, p.popen.pid, p.spec.nodes)
+                for p in processes
+                if set(p.spec.nodes) & set(RING_NODES)
+            ],
+            hang_timeout_s=config.hang_timeout_s,
+        )
+        self.stall_timeout_s = max(STALL_TIMEOUT_S, config.hang_timeout_s)
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
-        """Spin until ``condition()`` is truthy; RunError on a dead node, on a frozen one once the graph is
-        connected (a node frozen while a start call waits on it is named, not waited out), or after ``timeout_s``."""
+        """Spin until ``condition()`` is truthy; RunError on a dead node, on a stopped or hung one once the graph is
+        connected (a node stopped while a start call waits on it is named, not waited out), or after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         next_poll = 0.0
         while not (result := condition()):
             now = time.monotonic()
             if now >= next_poll:
                 self.check_alive()
+                if self._watching:
+                    self.check_identity()
                 if self._connected:
-                    self.check_heartbeats()
+                    self.check_liveness()
                 self.logs.tick()
                 if now > deadline:
                     raise RunError(f"timed out after {timeout_s:.0f} s: {what()}")
@@ -171,20 +186,33 @@ class RunDriver:
     def discovery_over(self) -> bool:
         """DomainInUseError on another graph's nodes; whether the discovery window (``--discovery-window``) is
         over."""
-        own = {SUPERVISOR_NODE, *(name for process in self.processes for name in process.spec.nodes)}
-        refuse_if_domain_in_use(self.node, own=own)
+        refuse_if_domain_in_use(self.node, own=self._own_nodes)
         return time.monotonic() >= self.discovery_end
 
-    def check_heartbeats(self) -> None:
-        """RunError naming the ring nodes (and their process) that sent no heartbeat for ``FROZEN_AFTER_S``."""
-        silent = self.node.silent(longer_than_s=FROZEN_AFTER_S)
-        if silent:
-            holders = sorted(
-                f"{p.spec.label}, pid {p.popen.pid}" for p in self.processes if set(p.spec.nodes) & set(silent)
-            )
-            raise RunError(
-                f"no heartbeat from {', '.join(silent)} for {FROZEN_AFTER_S} s: frozen? ({'; '.join(holders)})"
-            )
+    def check_identity(self) -> None:
+        """RunError naming a publisher on the graph's watched topics that is not the run's own, or a second node
+        under one of the graph's names in its namespace (the first call, once nothing else is on the domain, pins
+        the run's own publishers: ``colpitts_graph.identity``)."""
+        foreign = self.node.foreign_publisher()
+        if foreign is not None:
+            raise RunError(f"{foreign.message}: not this run's")
+        found = graph_already_there(self.node.node_counts(), own=self._own_nodes)
+        if found:
+            names = ", ".join(absolute_name(name, self.node.get_namespace()) for name in found)
+            raise RunError(f"a second node named {names} is on the domain: not this run's (an impostor?)")
+
+    def check_liveness(self) -> None:
+        """RunError naming a stopped or hung ring process (``colpitts_bringup.liveness``); a slow one is said once
+        and goes on."""
+        now = time.monotonic()
+        silent_for = {name: now - beat.received for name, beat in self.node.heartbeats.items()}
+        verdict = self.liveness.check(now=now, silent_for=silent_for)
+        for warning in self.liveness.warnings:
+            self.status_line.clear()
+            print(f"colpitts_bringup: warning: {warning}", file=sys.stderr, flush=True)
+        self.liveness.warnings.clear()
+        if verdict is not None:
+            raise RunError(verdict)
 
     def call(self, client, request, *, timeout_s: float = SERVICE_TIMEOUT_S):
         """Call a service and wait for the response while watching the processes."""
@@ -229,6 +257,8 @@ class RunDriver:
         # run's calls and its nodes hear this run's messages.
         window = self.config.discovery_window_s
         self.spin_until(self.discovery_over, timeout_s=window + 1.0, what=lambda: "the discovery window")
+        self._watching = True
+        self.check_identity()  # the snapshot: the run's own publishers, now that nothing else is there
         n, enable_step = scenario.n_steps, scenario.enable_step
         enable_requested = enable_step == 0
         if enable_requested:
@@ -248,19 +278,21 @@ class RunDriver:
             now = time.monotonic()
             if now >= next_poll:
                 self.check_alive()
-                self.check_heartbeats()
+                self.check_identity()
+                self.check_liveness()
                 self.logs.tick()
                 steps = tuple(node.step_of(name) for name in RING_NODES)
                 if steps != progress:
                     progress, progress_at = steps, now
-                elif now - progress_at > STALL_TIMEOUT_S:
+                elif now - progress_at > self.stall_timeout_s:
                     where = ", ".join(f"{name} at step {step}" for name, step in zip(RING_NODES, steps))
-                    raise RunError(f"ring stalled for {STALL_TIMEOUT_S:.0f} s: {where}")
+                    raise RunError(f"ring stalled for {self.stall_timeout_s:.0f} s: {where}")
                 next_poll = now + DEATH_POLL_S
             if self.status_line.active and now - status_at >= STATUS_PERIOD_S:
                 slave_step = node.step_of(SLAVE_NODE)
                 self.show_status(rate_hz=(slave_step - status_step) / (now - status_at))
                 status_at, status_step = now, slave_step
+        self.check_identity()  # the heartbeats that said "done" were the run's own
         self.spin_until(
             lambda: self.enable_message is not None,
             timeout_s=SERVICE_TIMEOUT_S,

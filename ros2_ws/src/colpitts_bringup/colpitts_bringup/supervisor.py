@@ -20,6 +20,7 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import HistoryPolicy, QoSProfile
 from std_srvs.srv import SetBool, Trigger
 
+from colpitts_graph.identity import Endpoint, ForeignPublisher, PublisherIdentity, graph_publishers
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import (
     CLOCK_TOPIC,
@@ -35,6 +36,7 @@ from colpitts_graph.topics import (
     PARAMETER_EVENTS_TOPIC,
     RECORDER_COUNTS_SERVICE,
     RECORDER_NODE,
+    RING_NODES,
     RUN_PARAMETERS_QOS,
     RUN_PARAMETERS_TOPIC,
     SLAVE_NODE,
@@ -46,7 +48,6 @@ from colpitts_graph.topics import (
     namespace_arguments,
 )
 
-RING_NODES = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
 # Keep-all: a reader's history is per topic, not per writer; with the writers' depth 1 it kept one node's latched
 # sample of the three.
 RUN_PARAMETERS_READER_QOS = QoSProfile(
@@ -54,24 +55,29 @@ RUN_PARAMETERS_READER_QOS = QoSProfile(
     reliability=RUN_PARAMETERS_QOS.reliability,
     durability=RUN_PARAMETERS_QOS.durability,
 )
+# The topics whose publishers the supervisor watches: those of the graph that no ring node reads (the ring
+# nodes' PublisherGuard watches the ring topics, with the same rule).
+WATCHED_TOPICS = (CLOCK_TOPIC, SYNC_ERROR_TOPIC, DIAGNOSTICS_TOPIC, RUN_PARAMETERS_TOPIC)
 
 
 def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, tuple[set[str], set[str]]]:
     """topic -> (publisher node names, subscriber node names) the run needs before it starts (``viewing``: with
-    the live view's bridge, so that it shows the run from step 0)."""
+    the live view's bridge, so that it shows the run from step 0). Every publisher of ``graph_publishers`` is
+    there, so that the run knows its own endpoints when it starts."""
     recorder = {RECORDER_NODE} if recording else set()
     watchers = recorder | ({FOXGLOVE_NODE} if viewing else set())
-    endpoints = {
-        MASTER_STATE_TOPIC: ({MASTER_NODE}, {CONTROLLER_NODE} | watchers),
-        SLAVE_STATE_TOPIC: ({SLAVE_NODE}, {CONTROLLER_NODE, MASTER_NODE} | watchers),
-        CONTROL_TOPIC: ({CONTROLLER_NODE}, {SLAVE_NODE} | watchers),
-        SYNC_ERROR_TOPIC: ({CONTROLLER_NODE}, watchers),
-        DIAGNOSTICS_TOPIC: (set(RING_NODES), {SUPERVISOR_NODE}),
+    subscribers = {
+        MASTER_STATE_TOPIC: {CONTROLLER_NODE} | watchers,
+        SLAVE_STATE_TOPIC: {CONTROLLER_NODE, MASTER_NODE} | watchers,
+        CONTROL_TOPIC: {SLAVE_NODE} | watchers,
+        SYNC_ERROR_TOPIC: watchers,
+        DIAGNOSTICS_TOPIC: {SUPERVISOR_NODE},
+        CLOCK_TOPIC: recorder,
+        RUN_PARAMETERS_TOPIC: recorder,
     }
+    endpoints = {topic: (set(names), subscribers[topic]) for topic, names in graph_publishers(viewing=viewing).items()}
     if recording:
-        endpoints[CLOCK_TOPIC] = ({MASTER_NODE}, recorder)
         endpoints[PARAMETER_EVENTS_TOPIC] = ({CONTROLLER_NODE}, recorder)
-        endpoints[RUN_PARAMETERS_TOPIC] = (set(RING_NODES), recorder)
     return endpoints
 
 
@@ -101,6 +107,13 @@ class SupervisorNode(Node):
         self._endpoints = expected_endpoints(recording=recording, viewing=viewing)
         self.heartbeats: dict[str, Heartbeat] = {}
         self._names = {absolute_name(name, namespace): name for name in RING_NODES}
+        publishers = graph_publishers(viewing=viewing)
+        self.identity = PublisherIdentity(
+            {
+                self.resolve_topic_name(topic): {absolute_name(name, namespace) for name in publishers[topic]}
+                for topic in WATCHED_TOPICS
+            }
+        )
         self._diagnostics = self.create_subscription(
             DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics, DIAGNOSTICS_QOS
         )
@@ -117,6 +130,10 @@ class SupervisorNode(Node):
         self.recorder_counts = self.create_client(Trigger, service(RECORDER_COUNTS_SERVICE)) if recording else None
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        # A message does not say which publisher sent it: while anything besides the ring's own heartbeat
+        # publishers is matched, no heartbeat is taken (it may be a fake); ``foreign_publisher`` names that one.
+        if self._diagnostics.get_publisher_count() > len(RING_NODES):
+            return
         now = time.monotonic()
         for status in msg.status:
             name = self._names.get(status.name)
@@ -159,6 +176,18 @@ class SupervisorNode(Node):
         if silent := self.silent(longer_than_s=float("inf")):
             return f"no heartbeat from {', '.join(silent)} yet"
         return None
+
+    def foreign_publisher(self) -> ForeignPublisher | None:
+        """The first publisher on a ``WATCHED_TOPICS`` topic that is not the run's own (``colpitts_graph.identity``:
+        the first look pins the run's own), or None."""
+        return self.identity.first_foreign(
+            (
+                Endpoint.from_info(topic, info)
+                for topic in self.identity.expected
+                for info in self.get_publishers_info_by_topic(topic)
+            ),
+            now=time.monotonic(),
+        )
 
     def node_counts(self) -> Counter[str]:
         """How many nodes of each name the domain holds in this graph's namespace (this one included)."""

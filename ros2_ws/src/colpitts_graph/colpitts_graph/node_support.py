@@ -34,8 +34,9 @@ from std_msgs.msg import Header
 
 from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_graph.descriptors import declare_described
+from colpitts_graph.identity import Endpoint, PublisherIdentity
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, UNKNOWN_NODE_NAME, absolute_name
+from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, absolute_name
 from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
@@ -104,46 +105,34 @@ def steady_timer(node: Node, period_s: float, callback: Callable[[], None]) -> N
 
 
 PUBLISHER_CHECK_PERIOD_S = 0.1
-# An endpoint's node name comes with its participant's graph information, a reliable sample that, if lost, is
-# repaired at the writer's next heartbeat (Fast DDS: up to 3 s): the ring's own controller stayed unnamed for
-# over 1 s once (the slave then ended a sound run), so the grace covers one repair.
-UNNAMED_GRACE_S = 3.5
 
 
 class PublisherGuard:
-    """Ends the node's run (``ForeignPublisherError``) once any node but the expected one publishes on a topic
+    """Ends the node's run (``ForeignPublisherError``) once any endpoint but the run's own publishes on a topic
     it subscribes to: a second publisher's messages would be integrated as if they were the ring's.
 
     Checked from the ROS graph every ``PUBLISHER_CHECK_PERIOD_S`` of steady time, so no per-message cost; a
-    publisher is noticed within that period of its discovery. The middleware may know an endpoint a moment
-    before its node's name (about 0.1 s here, once over 1 s): an unnamed publisher is foreign once it stayed unnamed for
-    ``UNNAMED_GRACE_S``. Publishers are told apart by node name: a second graph with the same node names is the
-    launcher's to refuse (it looks for one before it starts a run); one in another namespace is foreign here.
+    publisher is noticed within that period of its discovery. Publishers are told apart by identity
+    (``colpitts_graph.identity``): the first endpoint of the expected node is pinned by its GID, and any other,
+    a second node of the same name included, is foreign.
     """
 
     def __init__(self, node: Node, expected: dict[str, str]) -> None:
-        self._node, self._expected = node, expected  # topic -> the name of the node that must be its publisher
-        self._unnamed_since: dict[bytes, float] = {}  # endpoint GID -> when first seen without a node name
+        self._node = node
+        namespace = node.get_namespace()
+        # topic -> the only node that may publish there, both as full names
+        self._identity = PublisherIdentity(
+            {node.resolve_topic_name(topic): {absolute_name(name, namespace)} for topic, name in expected.items()}
+        )
         steady_timer(node, PUBLISHER_CHECK_PERIOD_S, self.check)
 
     def check(self) -> None:
-        namespace, now = self._node.get_namespace(), time.monotonic()
-        for topic, name in self._expected.items():
+        now, identity = time.monotonic(), self._identity
+        for topic in identity.expected:
             for info in self._node.get_publishers_info_by_topic(topic):
-                if info.node_name == UNKNOWN_NODE_NAME:
-                    first_seen = self._unnamed_since.setdefault(bytes(info.endpoint_gid), now)
-                    if now - first_seen < UNNAMED_GRACE_S:
-                        continue
-                    who = f"a node still unnamed after {UNNAMED_GRACE_S:g} s"
-                elif (info.node_name, info.node_namespace) == (name, namespace):
-                    continue
-                else:
-                    who = f"node {absolute_name(info.node_name, info.node_namespace)}"
-                raise ForeignPublisherError(
-                    self._node.get_name(),
-                    f"a foreign publisher on {self._node.resolve_topic_name(topic)}: {who} "
-                    f"(only {absolute_name(name, namespace)} may publish there); stopping",
-                )
+                foreign = identity.check(Endpoint.from_info(topic, info), now=now)
+                if foreign is not None:
+                    raise ForeignPublisherError(self._node.get_name(), f"{foreign.message}; stopping")
 
 
 def declare_min_subscribers(node: Node, topic: str, *, name: str = "min_subscribers", default: int = 1) -> int:

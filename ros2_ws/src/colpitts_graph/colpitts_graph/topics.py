@@ -26,12 +26,14 @@ CONTROLLER_NODE = "backstepping_controller"
 SUPERVISOR_NODE = "colpitts_supervisor"
 RECORDER_NODE = "colpitts_recorder"
 FOXGLOVE_NODE = "colpitts_foxglove"  # the live view's bridge to a Foxglove WebSocket (colpitts_foxglove)
+RING_NODES = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
 # What the graph API names an endpoint whose node is not discovered yet (it gets its name a moment later).
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
 # Topics. The ring's are relative, so that a graph under a namespace has its own; /clock is absolute as every
 # ROS tool expects it (a namespaced graph remaps it to <namespace>/clock), and so are /parameter_events and
-# /diagnostics, which rclpy and the diagnostics tools use domain-wide (heartbeats carry the node's full name).
+# /diagnostics, which rclpy and the diagnostics tools use domain-wide (heartbeats carry the node's full name); a
+# namespaced graph remaps /clock and /diagnostics into its namespace (``namespace_arguments``).
 MASTER_STATE_TOPIC = "master/state"
 SLAVE_STATE_TOPIC = "slave/state"
 CONTROL_TOPIC = "controller/u"
@@ -60,12 +62,21 @@ def clock_topic(namespace: str) -> str:
     return absolute_name(CLOCK_TOPIC.lstrip("/"), namespace)
 
 
+def diagnostics_topic(namespace: str) -> str:
+    """The heartbeats of a graph run in ``namespace``: /diagnostics in the root, ``<namespace>/diagnostics``
+    otherwise, so that every publisher on it is the graph's own (``colpitts_graph.identity``)."""
+    return absolute_name(DIAGNOSTICS_TOPIC.lstrip("/"), namespace)
+
+
 def namespace_arguments(namespace: str) -> tuple[str, ...]:
-    """The ``--ros-args`` that put a process's nodes in ``namespace``, with their own clock there (nothing for the
-    root namespace)."""
+    """The ``--ros-args`` that put a process's nodes in ``namespace``, with their own clock and heartbeat topic
+    there (nothing for the root namespace)."""
     if namespace == "/":
         return ()
-    return ("-r", f"__ns:={namespace}", "-r", f"{CLOCK_TOPIC}:={clock_topic(namespace)}")
+    return (
+        *("-r", f"__ns:={namespace}", "-r", f"{CLOCK_TOPIC}:={clock_topic(namespace)}"),
+        *("-r", f"{DIAGNOSTICS_TOPIC}:={diagnostics_topic(namespace)}"),
+    )
 
 
 # Message types as ROS type strings (the recorder writes them into the bag).
