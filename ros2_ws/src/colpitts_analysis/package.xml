@@ -7,6 +7,7 @@
   <maintainer email="colpitts-sync@users.noreply.invalid">Colpitts sync developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>colpitts_core</exec_depend>
   <exec_depend>colpitts_graph</exec_depend>
   <exec_depend>colpitts_msgs</exec_depend>

@@ -122,6 +122,7 @@ def info(bag: Bag) -> dict[str, Any]:
         "message_count": bag.message_count,
         "topics": topics,
         "run": _run_facts(run) if run is not None else None,
+        "not_trustworthy": (run.foreign_publishers or None) if run is not None else None,
         "parameter_events": [asdict(e) for e in (run.gain_events if run is not None else gain_events(bag))],
     }
 
@@ -130,9 +131,11 @@ TWIN_TOLERANCE = 1e-9  # relative: a recorded run of the scheme equals its offli
 
 
 def untrustworthy(run: BagRun, twin: dict[str, float] | None) -> list[str]:
-    """Why the recorded states cannot be the scheme's run: repeated steps, or states the offline twin does not
-    reproduce (only checked where there is a twin: one set of gains while enabled)."""
-    reasons = [f"{topic} has {count} repeated step(s)" for topic, count in sorted(run.duplicates.items())]
+    """Why the recorded run cannot be taken as the scheme's: a publisher that was not the run's, repeated steps,
+    or states the offline twin does not reproduce (only checked where there is a twin: one set of gains while
+    enabled)."""
+    reasons = list(run.foreign_publishers)
+    reasons += [f"{topic} has {count} repeated step(s)" for topic, count in sorted(run.duplicates.items())]
     if twin is not None:
         scale = max(1.0, float(np.max(np.abs(run.master))), float(np.max(np.abs(run.slave))))
         if not twin["max_state_difference"] <= TWIN_TOLERANCE * scale:

@@ -25,6 +25,7 @@ from colpitts_graph.topics import (
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENTS_TOPIC,
+    RECORDED_PUBLISHERS_CHANNEL,
     RUN_PARAMETERS_TOPIC,
     SLAVE_NODE,
     SLAVE_STATE_TOPIC,
@@ -63,6 +64,9 @@ class BagRun(RunRecord):
     notes: list[str] = field(default_factory=list)
     duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
     stated_steps: int | None = None
+    # Publishers whose messages the bag may hold besides the run's own (the recorder's publishers channel), and
+    # run_parameters events that cannot be told to be their node's own: one line each.
+    foreign_publishers: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "delay_steps", self.conditions.delay_steps)
@@ -135,6 +139,32 @@ def run_conditions(parameters: dict[str, dict[str, Any]], namespace: str) -> Con
         raise BagError(f"the recorded node parameters are not a loop's conditions: {error}") from None
 
 
+def _level(value: Any) -> int:
+    """A DiagnosticStatus level as a number (rclpy's ``byte`` is ``bytes``, a schema decoder's an int)."""
+    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+
+
+def run_parameters_of_own_nodes(
+    events: dict[str, list[dict[str, Any]]], own_publishers: set[str] | None
+) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """Each node's parameters from its own latched ``run_parameters`` event, and why any event was not taken.
+
+    ``events``: node named in the event -> the parameters of each event naming it; ``own_publishers``: the nodes
+    the recorder saw as the run's own publishers of run_parameters (None: a bag without the publishers channel).
+    A message does not say who sent it: an event is its node's own when it is the only one naming that node, and
+    that node published there.
+    """
+    taken, refused = {}, []
+    for node, claims in events.items():
+        if len(claims) > 1:
+            refused.append(f"{len(claims)} run_parameters events name {node}: its conditions are not taken")
+        elif own_publishers is not None and node not in own_publishers:
+            refused.append(f"a run_parameters event names {node}, which the recorder did not see publish there")
+        else:
+            taken[node] = claims[0]
+    return taken, refused
+
+
 def _has_messages(bag: Bag, topic: str) -> bool:
     return topic in bag.topics and bag.topics[topic].count > 0
 
@@ -160,7 +190,13 @@ def extract_run(bag: Bag) -> BagRun:
         topics.append(run_parameters_topic)
     else:
         notes.append(f"no {run_parameters_topic} messages: the loop's conditions are taken as ideal")
-    parameters: dict[str, dict[str, Any]] = {}
+    publishers_channel = graph_topic(bag, RECORDED_PUBLISHERS_CHANNEL)
+    recorded_publishers = _has_messages(bag, publishers_channel)
+    if recorded_publishers:
+        topics.append(publishers_channel)
+    parameters: dict[str, list[dict[str, Any]]] = {}
+    foreign: list[str] = []
+    own_run_parameters: set[str] = set()
     states: dict[str, dict[int, tuple[float, float, float, float]]] = {master_topic: {}, slave_topic: {}}
     control: list[tuple[int, float, bool, float, float, float]] = []
     events: list[GainEvent] = []
@@ -171,7 +207,15 @@ def extract_run(bag: Bag) -> BagRun:
             events += _parameter_events(raw.log_time_ns, m, controller)
             continue
         if raw.topic == run_parameters_topic:
-            parameters[m.node] = {e.name: e.value for e in _parameter_events(raw.log_time_ns, m, m.node)}
+            events = _parameter_events(raw.log_time_ns, m, m.node)
+            parameters.setdefault(m.node, []).append({e.name: e.value for e in events})
+            continue
+        if raw.topic == publishers_channel:
+            for status in m.status:
+                if _level(status.level) != 0:
+                    foreign.append(status.message)
+                elif status.name == run_parameters_topic:
+                    own_run_parameters.update(kv.value for kv in status.values if kv.key == "node")
             continue
         step = int(m.step)
         if raw.topic == control_topic:
@@ -183,6 +227,12 @@ def extract_run(bag: Bag) -> BagRun:
             if step in states[raw.topic]:
                 duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
             states[raw.topic][step] = (m.t, m.x, m.y, m.z)
+    own_parameters, refused = run_parameters_of_own_nodes(
+        parameters, own_run_parameters if recorded_publishers else None
+    )
+    foreign += refused
+    if not recorded_publishers:
+        notes.append(f"no {publishers_channel} messages: the publishers of the run's topics were not recorded")
     master, slave = states[master_topic], states[slave_topic]
     common = sorted(set(master) & set(slave))
     if len(common) < 2:
@@ -207,10 +257,11 @@ def extract_run(bag: Bag) -> BagRun:
         enabled=np.array(columns[2], dtype=bool),
         gains=np.array(list(zip(columns[3], columns[4], columns[5], strict=True)), dtype=float).reshape(-1, 3),
         gain_events=events,
-        conditions=run_conditions(parameters, graph_namespace(bag)),
+        conditions=run_conditions(own_parameters, graph_namespace(bag)),
         notes=notes,
         duplicates=duplicates,
-        stated_steps=stated_steps(parameters, graph_namespace(bag)),
+        stated_steps=stated_steps(own_parameters, graph_namespace(bag)),
+        foreign_publishers=foreign,
     )
 
 

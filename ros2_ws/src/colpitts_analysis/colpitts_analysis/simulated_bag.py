@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
@@ -26,10 +27,12 @@ from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    DIAGNOSTIC_ARRAY_TYPE,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
     PARAMETER_EVENT_TYPE,
+    RECORDED_PUBLISHERS_CHANNEL,
     RING_QOS,
     RUN_PARAMETERS_QOS,
     RUN_PARAMETERS_TOPIC,
@@ -76,11 +79,14 @@ def write_trajectory_bag(
     last_step: int | None = None,
     repeat_steps: Sequence[int] = (),
     namespace: str = "/",
+    extra_run_parameters: Sequence[ParameterEvent] = (),
+    publishers: Sequence[DiagnosticStatus] | None = None,
 ) -> BagMetadata:
     """Write steps 0..``last_step`` (default all) of ``trajectory`` as a bag; return its metadata.
 
     The states of ``repeat_steps`` are written twice, as a second publisher on the ring topics would have. The
-    topics are those of a graph run in ``namespace``.
+    topics are those of a graph run in ``namespace``. ``extra_run_parameters`` follow the nodes' own events, as
+    another publisher's would; ``publishers`` (if given) go on the recorder's publishers channel.
     """
     scenario, gains = trajectory.scenario, trajectory.gains
     n = scenario.n_steps if last_step is None else last_step
@@ -99,8 +105,13 @@ def write_trajectory_bag(
     with BagWriter(bag_dir, options) as writer:
         for topic, (type_name, qos) in topics.items():
             writer.add_topic(topic, message_definition(type_name), offered_qos_profiles=[qos_dict(qos)])
-        for event in _run_parameters(trajectory, namespace):
+        for event in [*_run_parameters(trajectory, namespace), *extra_run_parameters]:
             writer.write(run_parameters_topic, serialize_message(event), log_time_ns=0, publish_time_ns=0)
+        if publishers is not None:
+            channel = absolute_name(RECORDED_PUBLISHERS_CHANNEL, namespace)
+            writer.add_topic(channel, message_definition(DIAGNOSTIC_ARRAY_TYPE), offered_qos_profiles=[])
+            message = serialize_message(DiagnosticArray(status=list(publishers)))
+            writer.write(channel, message, log_time_ns=0, publish_time_ns=0)
         for k in range(n + 1):
             t_ns = round(k * scenario.dt * _NS)
             tick = Clock()

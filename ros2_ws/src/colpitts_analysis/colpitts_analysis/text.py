@@ -37,6 +37,10 @@ def _recording(data: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _untrustworthy(data: dict[str, Any]) -> list[str]:
+    return [f"NOT TRUSTWORTHY: {reason}" for reason in data["not_trustworthy"] or ()]
+
+
 def _run_lines(run: dict[str, Any]) -> list[str]:
     lines = [
         f"steps         {run['first_step']}..{run['first_step'] + run['steps']} (dt = {run['dt']:.6g} s)",
@@ -73,6 +77,7 @@ def format_info(data: dict[str, Any]) -> str:
     ]
     if data["run"] is not None:
         lines += _run_lines(data["run"])
+    lines += _untrustworthy(data)
     lines += _events(data["parameter_events"])
     return "\n".join(lines)
 
@@ -107,7 +112,7 @@ def format_report(data: dict[str, Any]) -> str:
             f"{offline['max_state_difference']:.3g} (from step {offline['from_step']})"
         ),
     ]
-    lines += [f"NOT TRUSTWORTHY: {reason}" for reason in data["not_trustworthy"] or ()]
+    lines += _untrustworthy(data)
     lines += _events(data["parameter_events"])
     lines += [f"figure        {p}" for p in data["figures"]]
     return "\n".join(lines)

@@ -23,6 +23,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
 from colpitts_graph.topics import (
     CLOCK_TOPIC,
     CONTROL_TOPIC,
@@ -144,3 +146,15 @@ class PublisherIdentity:
             foreign = self.check(endpoint, now=now)
             found = found or foreign
         return found
+
+
+def publisher_status(endpoint: Endpoint, foreign: ForeignPublisher | None) -> DiagnosticStatus:
+    """How a recorder states a decided endpoint (``RECORDED_PUBLISHERS_CHANNEL``): name = the topic, message =
+    the verdict (the foreign publisher's line, level ERROR), hardware_id = the GID, value ``node``."""
+    return DiagnosticStatus(
+        level=DiagnosticStatus.ERROR if foreign is not None else DiagnosticStatus.OK,
+        name=endpoint.topic,
+        message=foreign.message if foreign is not None else f"the run's own {endpoint.node}",
+        hardware_id=format_gid(endpoint.gid),
+        values=[KeyValue(key="node", value=endpoint.node)],
+    )

@@ -49,6 +49,9 @@ ENABLE_SERVICE = f"{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
 MASTER_START_SERVICE = f"{MASTER_NODE}/start"  # std_srvs/srv/Trigger
 SLAVE_START_SERVICE = f"{SLAVE_NODE}/start"  # std_srvs/srv/Trigger
 RECORDER_COUNTS_SERVICE = f"{RECORDER_NODE}/counts"  # std_srvs/srv/Trigger, JSON {topic: messages written}
+# A channel of the recorder's bags (no topic on the graph): the publishers it saw on the recorded topics, each as
+# one DiagnosticStatus (name: the topic, message: the node, hardware_id: the GID; level ERROR if not the run's).
+RECORDED_PUBLISHERS_CHANNEL = f"{RECORDER_NODE}/publishers"
 
 
 def absolute_name(name: str, namespace: str = "/") -> str:
@@ -85,6 +88,7 @@ CONTROL_INPUT_TYPE = "colpitts_msgs/msg/ControlInput"
 SYNC_ERROR_TYPE = "colpitts_msgs/msg/SyncError"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 
 # The master may publish step k only once the slave has published step k - DEFAULT_WINDOW + 1.
 DEFAULT_WINDOW = 32

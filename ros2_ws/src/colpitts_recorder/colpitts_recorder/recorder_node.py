@@ -25,6 +25,14 @@ created at its first message, with the publishers' offered QoS at that time
 (as rosbag2 does on discovery); subscribed topics that got no message are
 added with a count of 0 when the bag is finished.
 
+Publishers: every ``PUBLISHERS_LOOK_S`` of steady time the node looks at the
+publishers of the recorded topics (but /parameter_events, which every node
+publishes) and writes each endpoint it sees for the first time, once it is
+decided by ``colpitts_graph.identity`` (the run's own, or foreign), to the bag's
+``RECORDED_PUBLISHERS_CHANNEL``: one ``DiagnosticStatus`` naming the topic, the
+node and the GID, level ERROR and the reason for a foreign one, so that
+``report`` can say whose messages a bag holds besides the run's.
+
 Services (std_srvs/Trigger): ``~/ready`` is true once every subscription has
 a matched publisher; ``~/counts`` gives the messages written per topic as JSON,
 which the launcher polls to keep the publishers alive until all arrived.
@@ -51,16 +59,26 @@ from functools import partial
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
+from colpitts_graph.identity import Endpoint, PublisherIdentity, graph_publishers, publisher_status
 from colpitts_graph.node_support import steady_timer
 from colpitts_graph.parameter_service import RingParameterService
-from colpitts_graph.topics import CLOCK_TOPIC, RECORDED_TOPICS, RECORDER_NODE
+from colpitts_graph.topics import (
+    CLOCK_TOPIC,
+    DIAGNOSTIC_ARRAY_TYPE,
+    RECORDED_PUBLISHERS_CHANNEL,
+    RECORDED_TOPICS,
+    RECORDER_NODE,
+    absolute_name,
+)
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE, low_space
 from colpitts_recorder.message_definitions import (
@@ -73,6 +91,7 @@ from colpitts_recorder.message_definitions import (
 from colpitts_recorder.metadata import STOPPED_EARLY_KEY, UNPLACED_KEY, qos_dict
 
 _SEQUENCE_UNSUPPORTED = 2**64 - 1
+PUBLISHERS_LOOK_S = 0.1
 _BURST = 256
 
 
@@ -148,6 +167,17 @@ class Recorder(Node):
         self.create_service(Trigger, "~/counts", self._on_counts)
         # A steady timer: the node clock is sim time and stops with the run.
         steady_timer(self, flush_period, self._on_flush)
+        namespace, publishers = self.get_namespace(), graph_publishers()
+        self._identity = PublisherIdentity(
+            {
+                self.resolve_topic_name(name): {absolute_name(node, namespace) for node in publishers[name]}
+                for name in (topics or RECORDED_TOPICS)
+                if name in publishers
+            }
+        )
+        self._publishers_channel = self.resolve_topic_name(RECORDED_PUBLISHERS_CHANNEL)
+        self._publishers_written: set[tuple[str, bytes]] = set()
+        steady_timer(self, PUBLISHERS_LOOK_S, self.look_at_publishers)
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         if self.stop_reason is not None:
@@ -246,6 +276,33 @@ class Recorder(Node):
             self.stop_reason = low_space(self._writer.bag_dir, self._min_free_space)
         except OSError as error:
             self.stop_reason = f"cannot write the bag {self._writer.bag_dir}: {error}"
+
+    def look_at_publishers(self) -> None:
+        """Write the endpoints on the recorded topics seen for the first time (and decided) to the publishers
+        channel."""
+        now, statuses = time.monotonic(), []
+        for topic in self._identity.expected:
+            for info in self.get_publishers_info_by_topic(topic):
+                endpoint = Endpoint.from_info(topic, info)
+                if (topic, endpoint.gid) in self._publishers_written:
+                    continue
+                foreign = self._identity.check(endpoint, now=now)
+                if foreign is None and endpoint.gid not in self._identity.pinned[topic].values():
+                    continue  # unnamed, still in its grace: decided at a later look
+                self._publishers_written.add((topic, endpoint.gid))
+                if foreign is not None:
+                    self.get_logger().error(f"{foreign.message}; its messages are in the bag")
+                statuses.append(publisher_status(endpoint, foreign))
+        if statuses:
+            if not self._writer.has_topic(self._publishers_channel):
+                definition = message_definition(DIAGNOSTIC_ARRAY_TYPE)
+                self._writer.add_topic(self._publishers_channel, definition, offered_qos_profiles=[])
+            log_time = self._sim_now_ns if self._sim_time else time.time_ns()
+            message = DiagnosticArray(status=statuses)
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(log_time, 1_000_000_000)
+            self._writer.write(
+                self._publishers_channel, serialize_message(message), log_time_ns=log_time, publish_time_ns=log_time
+            )
 
     def finish_bag(self) -> RecordResult:
         """What to do before the bag is closed: give every subscribed topic without messages its (empty) channel,
