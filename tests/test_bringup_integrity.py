@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -13,8 +14,10 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from colpitts_analysis.bag import open_bag
 from colpitts_analysis.run import extract_run, graph_namespace
@@ -22,12 +25,20 @@ from colpitts_analysis.simulated_bag import write_trajectory_bag
 from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
-from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS
+from colpitts_graph.topics import (
+    CLOCK_QOS,
+    CONTROL_TOPIC,
+    DIAGNOSTICS_QOS,
+    MASTER_STATE_TOPIC,
+    RING_NODES,
+    RING_QOS,
+)
 from colpitts_msgs.msg import ControlInput, OscillatorState
 
 pytestmark = pytest.mark.ros
 
 LAYOUTS = ("composed", "separate")
+NODES = RING_NODES
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
@@ -60,6 +71,77 @@ def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, la
     assert f"[{victim}]: a foreign publisher on /{topic}: node /intruder" in err
     assert "Traceback" not in err
     assert launcher.stdout.read() == ""  # no summary of a run that is not the ring's
+    assert not any(alive(pid) for pid in children)
+
+
+def test_a_same_name_impostor_joining_mid_run_ends_it_and_the_bag_names_it_not_trustworthy(tmp_path):
+    # A node named colpitts_master in another process re-publishes the master's states (x + 0.5) and /clock.
+    log, bag = tmp_path / "launcher.err", tmp_path / "bag"
+    with long_run(log, "composed", "--record", str(bag)) as (launcher, children):
+        rclpy.init()
+        impostor = Node("colpitts_master")
+        try:
+            states = impostor.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
+            clock = impostor.create_publisher(Clock, "/clock", CLOCK_QOS)
+            joined_at, step = time.monotonic(), 0
+            # Until it is named (then the recorder need not drain a stream that does not stop).
+            while "/colpitts_master (GID" not in log.read_text() and time.monotonic() - joined_at < 30:
+                states.publish(OscillatorState(step=step, x=10.45 + 0.5))
+                clock.publish(Clock())
+                step += 1
+                time.sleep(0.01)
+            launcher.wait(timeout=60)
+        finally:
+            impostor.destroy_node()
+            rclpy.shutdown()
+    err = log.read_text()
+    assert launcher.returncode == 1, err[-2000:]
+    named = [line for line in err.splitlines() if "/colpitts_master" in line and "error" in line.lower()]
+    assert any(
+        "a foreign publisher on /master/state: node /colpitts_master (GID " in line
+        or "a foreign publisher on /clock: node /colpitts_master (GID " in line
+        or "a second node named /colpitts_master is on the domain" in line
+        for line in named
+    ), err[-2000:]
+    assert "Traceback" not in err and launcher.stdout.read() == ""
+    assert not any(alive(pid) for pid in children)
+    reported = subprocess.run(
+        [sys.executable, "-m", "colpitts_analysis", "report", str(bag), "--no-figures"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert reported.returncode == 1, reported.stderr
+    assert "NOT TRUSTWORTHY: a foreign publisher on /" in reported.stdout
+    assert "node /colpitts_master (GID " in reported.stdout and "not the run's own /colpitts_master" in reported.stdout
+
+
+def test_fake_heartbeats_do_not_hide_a_stopped_container_their_publisher_ends_the_run(tmp_path):
+    log = tmp_path / "launcher.err"
+    with long_run(log, "composed") as (launcher, children):
+        rclpy.init()
+        fake = Node("heartbeat_fake")
+        try:
+            beats = fake.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+            os.kill(next(iter(children)), signal.SIGSTOP)
+            faked_at, step = time.monotonic(), 10**6
+            while launcher.poll() is None and time.monotonic() - faked_at < 30:
+                step += 10  # "every node makes progress"
+                status = [
+                    DiagnosticStatus(name=f"/{name}", message="running", values=[KeyValue(key="step", value=str(step))])
+                    for name in NODES
+                ]
+                beats.publish(DiagnosticArray(status=status))
+                time.sleep(0.05)
+            launcher.wait(timeout=60)
+        finally:
+            fake.destroy_node()
+            rclpy.shutdown()
+    err = log.read_text()
+    assert launcher.returncode == 1, err[-2000:]
+    last = err.strip().splitlines()[-1]
+    assert "a foreign publisher on /diagnostics: node /heartbeat_fake (GID " in last or "is stopped" in last, last
+    assert "Traceback" not in err and launcher.stdout.read() == ""
     assert not any(alive(pid) for pid in children)
 
 
@@ -114,7 +196,8 @@ def test_play_onto_a_live_graph_is_refused_and_forced_it_ends_the_run(tmp_path):
         assert forced.returncode == 0, forced.stderr
         launcher.wait(timeout=60)
     err = log.read_text()
-    assert launcher.returncode == 1 and "a foreign publisher on /master/state: node /colpitts_player" in err
+    assert launcher.returncode == 1 and "a foreign publisher on /master/state: node /colpitts_player (GID " in err
+    assert "frozen" not in err and "hung" not in err
     assert launcher.stdout.read() == ""
     assert not any(alive(pid) for pid in children)
 

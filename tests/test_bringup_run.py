@@ -145,7 +145,7 @@ HOLDERS = {
 # launcher exits first; the failure if the line takes 10 s.
 NOTICED = {
     signal.SIGKILL: ("died: killed by SIGKILL", "died: ", "a killed node was not noticed"),
-    signal.SIGSTOP: ("no heartbeat from", "no heartbeat from", "a frozen node was not noticed"),
+    signal.SIGSTOP: ("is stopped (SIGSTOP?)", "is stopped", "a stopped node was not noticed"),
 }
 
 
@@ -191,13 +191,30 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-def test_a_frozen_node_ends_the_run_within_a_second_naming_it(tmp_path, layout):
+def test_a_stopped_node_ends_the_run_within_one_and_a_half_seconds_naming_it(tmp_path, layout):
     launcher, children, noticed_after, err = _signal_the_slave(tmp_path, layout, signal.SIGSTOP)
     assert launcher.returncode == 1
-    assert noticed_after < 1.0 + 0.5  # within 1 s (+ the launcher's poll and this loop's, on a loaded CI machine)
-    assert "colpitts_slave" in err.split("no heartbeat from")[1].split(" for ")[0]
-    assert HOLDERS[layout][1] in err and "frozen?" in err and "Traceback" not in err
+    # Named once its heartbeats are 0.5 s late and the kernel says it is stopped (+ the polls of both loops).
+    assert noticed_after < 1.5
+    line = next(line for line in err.splitlines() if "is stopped (SIGSTOP?)" in line)
+    assert HOLDERS[layout][1] in line and "colpitts_slave" in line.split("no heartbeat from")[1]
+    assert "Traceback" not in err
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
+
+
+def test_a_busy_machine_does_not_end_a_healthy_real_time_run(tmp_path):
+    # Four CPU-bound processes beside a real-time run on two cores: its heartbeats come late, but its process
+    # runs, so it is slow, not dead (the 0.9-s heartbeat rule ended such runs).
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(4)]
+    try:
+        summary, _ = run_json(
+            tmp_path, *("--rate", "100", "--duration", "10", "--enable-at", "1", "--rtf", "1", "--layout", "composed")
+        )
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert summary["steps"] == 1000 and summary["enable_step"] == 100
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
@@ -266,6 +283,9 @@ def test_non_finite_control_is_not_published_and_ends_the_run(tmp_path, layout):
     assert "[backstepping_controller]: non-finite control input at step 0" in result.stderr
     holder = {"separate": "node backstepping_controller", "composed": "container colpitts_container"}[layout]
     assert holder in result.stderr and "exit status 1" in result.stderr
+    # The launcher's line says why the process ended: its own last error line.
+    last = result.stderr.strip().splitlines()[-1]
+    assert "exit status 1 (its last error line: [ERROR] " in last and "non-finite control input at step 0" in last
     assert "Traceback" not in result.stderr
     assert result.stdout == ""
 

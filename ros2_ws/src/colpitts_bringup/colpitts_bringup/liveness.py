@@ -51,6 +51,10 @@ def read_thread(pid: int, *, proc: Path = Path("/proc")) -> ThreadReading | None
     return ThreadReading(state=stat[stat.rindex(")") + 2], cpu_ns=int(schedstat.split()[0]))
 
 
+def _silent_nodes(silent_for: Mapping[str, float], at_least_s: float) -> str:
+    return ", ".join(node for node, s in silent_for.items() if s >= at_least_s)
+
+
 @dataclass(frozen=True)
 class WatchedProcess:
     """A process of the run as the liveness watch sees it: how messages name it, its pid, its ring nodes."""
@@ -95,21 +99,24 @@ class LivenessWatch:
                 self._ran_at[process.pid] = now
                 self._cpu_ns[process.pid] = reading.cpu_ns
             silent = {node: silent_for[node] for node in process.nodes}
-            quiet_s = max(silent.values())
-            who = f"{process.label}, pid {process.pid}"
-            nodes = ", ".join(node for node, s in silent.items() if s == quiet_s)
+            quiet_s, who = max(silent.values()), f"{process.label}, pid {process.pid}"
+
             if reading is not None and reading.state in _STOPPED_STATES and quiet_s >= STOPPED_AFTER_S:
-                return f"{who} is {_STOPPED_STATES[reading.state]}: no heartbeat from {nodes} for {quiet_s:.1f} s"
+                state = _STOPPED_STATES[reading.state]
+                return (
+                    f"{who} is {state}: no heartbeat from {_silent_nodes(silent, STOPPED_AFTER_S)} for {quiet_s:.1f} s"
+                )
             if quiet_s < self.hang_timeout_s:
                 self._slow.discard(process.pid)
                 continue
+            names = _silent_nodes(silent, self.hang_timeout_s)
             idle_s = now - self._ran_at.get(process.pid, now) if reading is not None else quiet_s
             if idle_s >= self.hang_timeout_s:
                 ran = "its main thread has not run since" if reading is not None else "its process is not visible here"
-                return f"{who} hung: no heartbeat from {nodes} for {quiet_s:.1f} s, and {ran}"
+                return f"{who} hung: no heartbeat from {names} for {quiet_s:.1f} s, and {ran}"
             if process.pid not in self._slow:
                 self._slow.add(process.pid)
                 self.warnings.append(
-                    f"no heartbeat from {nodes} for {quiet_s:.1f} s, but {who} runs: a busy machine? (not ended for it)"
+                    f"no heartbeat from {names} for {quiet_s:.1f} s, but {who} runs: a busy machine? (not ended for it)"
                 )
         return None

@@ -174,7 +174,8 @@ class RunDriver:
         if dead is not None and (reason := self.recording_stopped(dead)) is not None:
             raise RunError(f"{dead.spec.label} stopped recording: {reason}")
         if dead is not None:
-            raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {describe_status(dead.exit_status())}")
+            status = describe_status(dead.exit_status())
+            raise RunError(f"{dead.spec.label} (pid {dead.popen.pid}) died: {status}{dead.why()}")
 
     def recording_stopped(self, process: NodeProcess) -> str | None:
         """Why the recorder ``process`` stopped recording before it was asked to (low disk space: the bag says,
@@ -433,7 +434,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
         if failed:
             ended = "; ".join(
                 f"{p.spec.label} ended with {describe_status(stopped[p.name])}"
-                + (f" (stopped recording: {reason})" if (reason := driver.recording_stopped(p)) else "")
+                + (f" (stopped recording: {reason})" if (reason := driver.recording_stopped(p)) else p.why())
                 for p in failed
             )
             return LaunchResult(RUN_FAILED, error=ended)

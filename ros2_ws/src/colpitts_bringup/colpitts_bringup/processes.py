@@ -2,8 +2,10 @@
 
 Children start in their own session, so a Ctrl-C at the terminal reaches the
 launcher only and the launcher decides the order of shutdown (the recorder
-last, so that it sees every message). Their stdout goes to the launcher's
-stderr: the launcher's stdout carries only the summary.
+last, so that it sees every message). Their output (stdout and stderr, where
+ROS logs) goes through a pipe to the launcher's stderr, line by line: the
+launcher's stdout carries only the summary, and a process that ends with a
+failure is reported with its own last error line (why it ended).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -41,15 +44,34 @@ class NodeProcess:
 
     def __init__(self, spec: NodeSpec) -> None:
         self.spec = spec
+        self.last_error: str | None = None  # the last line the process logged at ERROR level (or "error:")
         self.popen = subprocess.Popen(
             [sys.executable, "-m", spec.module, *spec.args],
-            stdout=sys.stderr,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
             start_new_session=True,
-            env={**os.environ, EXIT_WITH_PARENT_ENV: "1"},  # if the launcher is killed, its nodes go too
+            # If the launcher is killed, its nodes go too; unbuffered, so that a line is relayed when it is written.
+            env={**os.environ, EXIT_WITH_PARENT_ENV: "1", "PYTHONUNBUFFERED": "1"},
         )
+        self._relay = threading.Thread(target=self._relay_output, name=f"output of {spec.name}", daemon=True)
+        self._relay.start()
         if spec.fifo_priority > 0:
             # Set at once, while the child is still starting Python: the DDS threads it creates later inherit it.
             os.sched_setscheduler(self.popen.pid, os.SCHED_FIFO, os.sched_param(spec.fifo_priority))
+
+    def _relay_output(self) -> None:
+        """Copy the process's output to the launcher's stderr, remembering its last error line."""
+        for raw in self.popen.stdout:
+            line = raw.decode(errors="replace")
+            sys.stderr.write(line)
+            sys.stderr.flush()
+            if "[ERROR]" in line or ": error:" in line:
+                self.last_error = line.strip()
+
+    def why(self, *, wait_s: float = 1.0) -> str:
+        """`` (its last error line: ...)`` once the process has ended and its output is read, or ""."""
+        self._relay.join(timeout=wait_s)
+        return f" (its last error line: {self.last_error})" if self.last_error else ""
 
     @property
     def name(self) -> str:

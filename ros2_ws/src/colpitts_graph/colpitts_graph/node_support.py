@@ -17,6 +17,7 @@ import math
 import signal
 import sys
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -292,6 +293,10 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
         spinner.spin(stop=lambda: bool(stop_requested), batch_s=batch_s)
     except RingFaultError as error:
         get_logger(error.node_name).error(str(error))
+        status = FAULT_EXIT_STATUS
+    except Exception as error:  # a bug: its traceback, then the one line that says why the process exits 1
+        traceback.print_exc()
+        get_logger(program_name()).error(f"unexpected {type(error).__name__}: {error}; stopping")
         status = FAULT_EXIT_STATUS
     finally:
         spinner.close()
