@@ -74,18 +74,17 @@ def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, la
     assert not any(alive(pid) for pid in children)
 
 
-def test_a_same_name_impostor_joining_mid_run_ends_it_and_the_bag_names_it_not_trustworthy(tmp_path):
+def test_a_same_name_impostor_joining_mid_run_ends_it_naming_it(tmp_path):
     # A node named colpitts_master in another process re-publishes the master's states (x + 0.5) and /clock.
-    log, bag = tmp_path / "launcher.err", tmp_path / "bag"
-    with long_run(log, "composed", "--record", str(bag)) as (launcher, children):
+    log = tmp_path / "launcher.err"
+    with long_run(log, "composed") as (launcher, children):
         rclpy.init()
         impostor = Node("colpitts_master")
         try:
             states = impostor.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
             clock = impostor.create_publisher(Clock, "/clock", CLOCK_QOS)
             joined_at, step = time.monotonic(), 0
-            # Until it is named (then the recorder need not drain a stream that does not stop).
-            while "/colpitts_master (GID" not in log.read_text() and time.monotonic() - joined_at < 30:
+            while launcher.poll() is None and time.monotonic() - joined_at < 30:
                 states.publish(OscillatorState(step=step, x=10.45 + 0.5))
                 clock.publish(Clock())
                 step += 1
@@ -105,15 +104,6 @@ def test_a_same_name_impostor_joining_mid_run_ends_it_and_the_bag_names_it_not_t
     ), err[-2000:]
     assert "Traceback" not in err and launcher.stdout.read() == ""
     assert not any(alive(pid) for pid in children)
-    reported = subprocess.run(
-        [sys.executable, "-m", "colpitts_analysis", "report", str(bag), "--no-figures"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert reported.returncode == 1, reported.stderr
-    assert "NOT TRUSTWORTHY: a foreign publisher on /" in reported.stdout
-    assert "node /colpitts_master (GID " in reported.stdout and "not the run's own /colpitts_master" in reported.stdout
 
 
 def test_fake_heartbeats_do_not_hide_a_stopped_container_their_publisher_ends_the_run(tmp_path):

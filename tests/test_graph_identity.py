@@ -56,8 +56,9 @@ def test_an_unnamed_endpoint_waits_for_its_name_longer_while_the_topic_still_exp
 def test_every_expected_node_is_pinned_once_and_a_node_of_another_name_is_foreign():
     identity = PublisherIdentity({"/diagnostics": {"/colpitts_master", "/colpitts_slave"}})
     first = [Endpoint("/diagnostics", "/colpitts_master", OWN), Endpoint("/diagnostics", "/colpitts_slave", OTHER)]
-    assert identity.first_foreign(first, now=0.0) is None
-    fake = identity.first_foreign([*first, Endpoint("/diagnostics", "/heartbeat_fake", IMPOSTOR)], now=1.0)
+    assert [identity.check(endpoint, now=0.0) for endpoint in first] == [None, None]
+    assert [identity.check(endpoint, now=1.0) for endpoint in first] == [None, None]
+    fake = identity.check(Endpoint("/diagnostics", "/heartbeat_fake", IMPOSTOR), now=1.0)
     assert fake is not None and "node /heartbeat_fake" in fake.message
     assert "(only /colpitts_master, /colpitts_slave may publish there)" in fake.message
 

@@ -20,7 +20,7 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import HistoryPolicy, QoSProfile
 from std_srvs.srv import SetBool, Trigger
 
-from colpitts_graph.identity import Endpoint, ForeignPublisher, PublisherIdentity, graph_publishers
+from colpitts_graph.identity import ForeignPublisher, PublisherIdentity, graph_publishers
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import (
     CLOCK_TOPIC,
@@ -180,14 +180,7 @@ class SupervisorNode(Node):
     def foreign_publisher(self) -> ForeignPublisher | None:
         """The first publisher on a ``WATCHED_TOPICS`` topic that is not the run's own (``colpitts_graph.identity``:
         the first look pins the run's own), or None."""
-        return self.identity.first_foreign(
-            (
-                Endpoint.from_info(topic, info)
-                for topic in self.identity.expected
-                for info in self.get_publishers_info_by_topic(topic)
-            ),
-            now=time.monotonic(),
-        )
+        return self.identity.first_foreign(self, now=time.monotonic())
 
     def node_counts(self) -> Counter[str]:
         """How many nodes of each name the domain holds in this graph's namespace (this one included)."""

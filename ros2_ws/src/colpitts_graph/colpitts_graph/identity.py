@@ -20,8 +20,9 @@ subscriber cannot drop a foreign publisher's messages one by one: a foreign publ
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
@@ -42,8 +43,12 @@ from colpitts_graph.topics import (
     absolute_name,
 )
 
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
 UNNAMED_GRACE_S = 3.5
 NAMING_GRACE_S = 1.0
+FULL_LOOK_EVERY = 10
 
 
 def graph_publishers(*, viewing: bool = True) -> dict[str, frozenset[str]]:
@@ -109,6 +114,7 @@ class PublisherIdentity:
         self.expected = {topic: frozenset(nodes) for topic, nodes in expected.items()}
         self.pinned: dict[str, dict[str, bytes]] = {topic: {} for topic in self.expected}  # topic -> node -> GID
         self._unnamed_since: dict[bytes, float] = {}
+        self._looks = 0
 
     def own(self, topic: str) -> str:
         """The nodes that may publish on ``topic``, for messages."""
@@ -139,11 +145,26 @@ class PublisherIdentity:
             f"(only {self.own(topic)} may publish there)",
         )
 
-    def first_foreign(self, endpoints: Iterable[Endpoint], *, now: float) -> ForeignPublisher | None:
-        """The first foreign one of ``endpoints`` (each checked, so the own ones are pinned), or None."""
+    def look(self, node: Node, *, now: float) -> Iterator[tuple[Endpoint, ForeignPublisher | None]]:
+        """Check the publishers ``node`` sees on the watched topics: (endpoint, foreign or None) for each looked at.
+
+        A topic whose publisher count is its pinned count holds no new endpoint and is skipped (a count costs a
+        fifth of a look at the endpoints, which rclpy turns into Python objects); every ``FULL_LOOK_EVERY``-th
+        look goes through every topic anyway, in case one of the run's publishers left as another came.
+        """
+        self._looks += 1
+        full = self._looks % FULL_LOOK_EVERY == 1
+        for topic in self.expected:
+            if not full and node.count_publishers(topic) == len(self.pinned[topic]):
+                continue
+            for info in node.get_publishers_info_by_topic(topic):
+                endpoint = Endpoint.from_info(topic, info)
+                yield endpoint, self.check(endpoint, now=now)
+
+    def first_foreign(self, node: Node, *, now: float) -> ForeignPublisher | None:
+        """The first foreign publisher of a ``look`` (which checks every endpoint, pinning the run's), or None."""
         found = None
-        for endpoint in endpoints:
-            foreign = self.check(endpoint, now=now)
+        for _, foreign in self.look(node, now=now):
             found = found or foreign
         return found
 

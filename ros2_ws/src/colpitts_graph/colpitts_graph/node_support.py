@@ -35,7 +35,7 @@ from std_msgs.msg import Header
 
 from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_graph.descriptors import declare_described
-from colpitts_graph.identity import Endpoint, PublisherIdentity
+from colpitts_graph.identity import PublisherIdentity
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, absolute_name
 from colpitts_msgs.msg import OscillatorState
@@ -128,12 +128,9 @@ class PublisherGuard:
         steady_timer(node, PUBLISHER_CHECK_PERIOD_S, self.check)
 
     def check(self) -> None:
-        now, identity = time.monotonic(), self._identity
-        for topic in identity.expected:
-            for info in self._node.get_publishers_info_by_topic(topic):
-                foreign = identity.check(Endpoint.from_info(topic, info), now=now)
-                if foreign is not None:
-                    raise ForeignPublisherError(self._node.get_name(), f"{foreign.message}; stopping")
+        foreign = self._identity.first_foreign(self._node, now=time.monotonic())
+        if foreign is not None:
+            raise ForeignPublisherError(self._node.get_name(), f"{foreign.message}; stopping")
 
 
 def declare_min_subscribers(node: Node, topic: str, *, name: str = "min_subscribers", default: int = 1) -> int:

@@ -68,7 +68,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
-from colpitts_graph.identity import Endpoint, PublisherIdentity, graph_publishers, publisher_status
+from colpitts_graph.identity import PublisherIdentity, graph_publishers, publisher_status
 from colpitts_graph.node_support import steady_timer
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import (
@@ -280,19 +280,16 @@ class Recorder(Node):
     def look_at_publishers(self) -> None:
         """Write the endpoints on the recorded topics seen for the first time (and decided) to the publishers
         channel."""
-        now, statuses = time.monotonic(), []
-        for topic in self._identity.expected:
-            for info in self.get_publishers_info_by_topic(topic):
-                endpoint = Endpoint.from_info(topic, info)
-                if (topic, endpoint.gid) in self._publishers_written:
-                    continue
-                foreign = self._identity.check(endpoint, now=now)
-                if foreign is None and endpoint.gid not in self._identity.pinned[topic].values():
-                    continue  # unnamed, still in its grace: decided at a later look
-                self._publishers_written.add((topic, endpoint.gid))
-                if foreign is not None:
-                    self.get_logger().error(f"{foreign.message}; its messages are in the bag")
-                statuses.append(publisher_status(endpoint, foreign))
+        statuses = []
+        for endpoint, foreign in self._identity.look(self, now=time.monotonic()):
+            if (endpoint.topic, endpoint.gid) in self._publishers_written:
+                continue
+            if foreign is None and endpoint.gid not in self._identity.pinned[endpoint.topic].values():
+                continue  # unnamed, still in its grace: decided at a later look
+            self._publishers_written.add((endpoint.topic, endpoint.gid))
+            if foreign is not None:
+                self.get_logger().error(f"{foreign.message}; its messages are in the bag")
+            statuses.append(publisher_status(endpoint, foreign))
         if statuses:
             if not self._writer.has_topic(self._publishers_channel):
                 definition = message_definition(DIAGNOSTIC_ARRAY_TYPE)
@@ -359,6 +356,7 @@ def record(
                     and node.stop_reason is None
                 ):
                     executor.spin_once(timeout_sec=0.05)
+            node.look_at_publishers()  # a last look: a publisher that came during the drain is in the bag too
             result = node.finish_bag()
             executor.remove_node(node)
         unplaced = f"; without a valid time (logged at the latest /clock): {result.unplaced}" if result.unplaced else ""
