@@ -44,6 +44,7 @@ from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.cost import divergence_message
+from colpitts_graph.identity import graph_publishers
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
@@ -82,12 +83,15 @@ class ParametersRefusedError(Exception):
 
 
 GRAPH_NODES = (*RING_NODES, RECORDER_NODE, FOXGLOVE_NODE, SUPERVISOR_NODE)
+# The graph's nodes that publish on its topics: a second node of one of these names is an impostor at any time of
+# the run (another launcher's supervisor, which only looks and then refuses to start, is not).
+PUBLISHING_NODES = tuple(name for name in GRAPH_NODES if any(name in names for names in graph_publishers().values()))
 
 
-def graph_already_there(counts: Counter[str], *, own: set[str]) -> list[str]:
-    """The names of a run's nodes that ``counts`` (nodes per name on the domain) holds besides this run's ``own``
-    (before its processes start: its supervisor only)."""
-    return [name for name in GRAPH_NODES if counts[name] > (name in own)]
+def graph_already_there(counts: Counter[str], *, own: set[str], names: tuple[str, ...] = GRAPH_NODES) -> list[str]:
+    """The ``names`` (of a run's nodes) that ``counts`` (nodes per name on the domain) holds besides this run's
+    ``own`` (before its processes start: its supervisor only)."""
+    return [name for name in names if counts[name] > (name in own)]
 
 
 def look_for_another_graph(node: SupervisorNode) -> None:
@@ -197,7 +201,7 @@ class RunDriver:
         foreign = self.node.foreign_publisher()
         if foreign is not None:
             raise RunError(f"{foreign.message}: not this run's")
-        found = graph_already_there(self.node.node_counts(), own=self._own_nodes)
+        found = graph_already_there(self.node.node_counts(), own=self._own_nodes, names=PUBLISHING_NODES)
         if found:
             names = ", ".join(absolute_name(name, self.node.get_namespace()) for name in found)
             raise RunError(f"a second node named {names} is on the domain: not this run's (an impostor?)")

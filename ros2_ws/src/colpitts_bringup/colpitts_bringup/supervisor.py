@@ -108,12 +108,7 @@ class SupervisorNode(Node):
         self.heartbeats: dict[str, Heartbeat] = {}
         self._names = {absolute_name(name, namespace): name for name in RING_NODES}
         publishers = graph_publishers(viewing=viewing)
-        self.identity = PublisherIdentity(
-            {
-                self.resolve_topic_name(topic): {absolute_name(name, namespace) for name in publishers[topic]}
-                for topic in WATCHED_TOPICS
-            }
-        )
+        self.identity = PublisherIdentity.of_node(self, {topic: publishers[topic] for topic in WATCHED_TOPICS})
         self._diagnostics = self.create_subscription(
             DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics, DIAGNOSTICS_QOS
         )

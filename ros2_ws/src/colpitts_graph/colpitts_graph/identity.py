@@ -116,6 +116,18 @@ class PublisherIdentity:
         self._unnamed_since: dict[bytes, float] = {}
         self._looks = 0
 
+    @classmethod
+    def of_node(cls, node: Node, expected: Mapping[str, Iterable[str]]) -> PublisherIdentity:
+        """The identity of ``expected`` (topic -> node names, as in ``colpitts_graph.topics``) as ``node`` sees them:
+        topics resolved by it (its namespace, its remappings), node names in its namespace."""
+        namespace = node.get_namespace()
+        return cls(
+            {
+                node.resolve_topic_name(topic): {absolute_name(name, namespace) for name in names}
+                for topic, names in expected.items()
+            }
+        )
+
     def own(self, topic: str) -> str:
         """The nodes that may publish on ``topic``, for messages."""
         return ", ".join(sorted(self.expected[topic]))

@@ -120,11 +120,7 @@ class PublisherGuard:
 
     def __init__(self, node: Node, expected: dict[str, str]) -> None:
         self._node = node
-        namespace = node.get_namespace()
-        # topic -> the only node that may publish there, both as full names
-        self._identity = PublisherIdentity(
-            {node.resolve_topic_name(topic): {absolute_name(name, namespace)} for topic, name in expected.items()}
-        )
+        self._identity = PublisherIdentity.of_node(node, {topic: {name} for topic, name in expected.items()})
         steady_timer(node, PUBLISHER_CHECK_PERIOD_S, self.check)
 
     def check(self) -> None:

@@ -77,7 +77,6 @@ from colpitts_graph.topics import (
     RECORDED_PUBLISHERS_CHANNEL,
     RECORDED_TOPICS,
     RECORDER_NODE,
-    absolute_name,
 )
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.free_space import DEFAULT_MIN_FREE_SPACE, low_space
@@ -167,13 +166,9 @@ class Recorder(Node):
         self.create_service(Trigger, "~/counts", self._on_counts)
         # A steady timer: the node clock is sim time and stops with the run.
         steady_timer(self, flush_period, self._on_flush)
-        namespace, publishers = self.get_namespace(), graph_publishers()
-        self._identity = PublisherIdentity(
-            {
-                self.resolve_topic_name(name): {absolute_name(node, namespace) for node in publishers[name]}
-                for name in (topics or RECORDED_TOPICS)
-                if name in publishers
-            }
+        publishers = graph_publishers()
+        self._identity = PublisherIdentity.of_node(
+            self, {name: publishers[name] for name in (topics or RECORDED_TOPICS) if name in publishers}
         )
         self._publishers_channel = self.resolve_topic_name(RECORDED_PUBLISHERS_CHANNEL)
         self._publishers_written: set[tuple[str, bytes]] = set()
