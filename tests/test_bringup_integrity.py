@@ -4,12 +4,14 @@ refused, and forced it ends the run instead of mixing into it; graphs in differe
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -41,6 +43,36 @@ LAYOUTS = ("composed", "separate")
 NODES = RING_NODES
 
 
+def _run_with_intruder(
+    tmp_path, layout: str, name: str, publisher: Callable[[Node], Callable[[], None]], *, before=None
+) -> str:
+    """A long run beside node ``name`` of this process, which calls ``publisher(node)()`` every 0.01 s until the run
+    ends (30 s at most; ``before(children)`` first); the launcher's log, once it ended with exit 1, no traceback, no
+    summary and no process left."""
+    log = tmp_path / "launcher.err"
+    with long_run(log, layout) as (launcher, children):
+        rclpy.init()
+        intruder = Node(name)
+        try:
+            publish = publisher(intruder)
+            if before is not None:
+                before(children)
+            started = time.monotonic()
+            while launcher.poll() is None and time.monotonic() - started < 30:
+                publish()
+                time.sleep(0.01)
+            launcher.wait(timeout=60)
+        finally:
+            intruder.destroy_node()
+            rclpy.shutdown()
+    err = log.read_text()
+    assert launcher.returncode == 1, err[-2000:]
+    assert "Traceback" not in err
+    assert launcher.stdout.read() == ""  # no summary of a run that is not the ring's
+    assert not any(alive(pid) for pid in children)
+    return err
+
+
 @pytest.mark.parametrize("layout", LAYOUTS)
 @pytest.mark.parametrize(
     ("topic", "msg_type", "victim"),
@@ -50,51 +82,22 @@ NODES = RING_NODES
     ],
 )
 def test_a_foreign_publisher_on_a_ring_topic_ends_the_run_naming_it(tmp_path, layout, topic, msg_type, victim):
-    log = tmp_path / "launcher.err"
-    with long_run(log, layout) as (launcher, children):
-        rclpy.init()
-        intruder = Node("intruder")
-        try:
-            publisher = intruder.create_publisher(msg_type, topic, RING_QOS)
-            spoofed_at = time.monotonic()
-            while launcher.poll() is None and time.monotonic() - spoofed_at < 30:
-                message = msg_type()
-                message.step = 0
-                publisher.publish(message)  # e.g. u = 0 for step 0: wrong or not, it is not the ring's
-                time.sleep(0.01)
-            launcher.wait(timeout=60)
-        finally:
-            intruder.destroy_node()
-            rclpy.shutdown()
-    err = log.read_text()
-    assert launcher.returncode == 1, err[-2000:]
+    def publisher(node: Node) -> Callable[[], None]:
+        ring = node.create_publisher(msg_type, topic, RING_QOS)
+        return lambda: ring.publish(msg_type(step=0))  # e.g. u = 0 for step 0: wrong or not, it is not the ring's
+
+    err = _run_with_intruder(tmp_path, layout, "intruder", publisher)
     assert f"[{victim}]: a foreign publisher on /{topic}: node /intruder" in err
-    assert "Traceback" not in err
-    assert launcher.stdout.read() == ""  # no summary of a run that is not the ring's
-    assert not any(alive(pid) for pid in children)
 
 
 def test_a_same_name_impostor_joining_mid_run_ends_it_naming_it(tmp_path):
     # A node named colpitts_master in another process re-publishes the master's states (x + 0.5) and /clock.
-    log = tmp_path / "launcher.err"
-    with long_run(log, "composed") as (launcher, children):
-        rclpy.init()
-        impostor = Node("colpitts_master")
-        try:
-            states = impostor.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
-            clock = impostor.create_publisher(Clock, "/clock", CLOCK_QOS)
-            joined_at, step = time.monotonic(), 0
-            while launcher.poll() is None and time.monotonic() - joined_at < 30:
-                states.publish(OscillatorState(step=step, x=10.45 + 0.5))
-                clock.publish(Clock())
-                step += 1
-                time.sleep(0.01)
-            launcher.wait(timeout=60)
-        finally:
-            impostor.destroy_node()
-            rclpy.shutdown()
-    err = log.read_text()
-    assert launcher.returncode == 1, err[-2000:]
+    def publisher(node: Node) -> Callable[[], None]:
+        states = node.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
+        clock = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        return lambda: (states.publish(OscillatorState(step=1, x=10.45 + 0.5)), clock.publish(Clock()))
+
+    err = _run_with_intruder(tmp_path, "composed", "colpitts_master", publisher)
     named = [line for line in err.splitlines() if "/colpitts_master" in line and "error" in line.lower()]
     assert any(
         "a foreign publisher on /master/state: node /colpitts_master (GID " in line
@@ -102,37 +105,25 @@ def test_a_same_name_impostor_joining_mid_run_ends_it_naming_it(tmp_path):
         or "a second node named /colpitts_master is on the domain" in line
         for line in named
     ), err[-2000:]
-    assert "Traceback" not in err and launcher.stdout.read() == ""
-    assert not any(alive(pid) for pid in children)
 
 
 def test_fake_heartbeats_do_not_hide_a_stopped_container_their_publisher_ends_the_run(tmp_path):
-    log = tmp_path / "launcher.err"
-    with long_run(log, "composed") as (launcher, children):
-        rclpy.init()
-        fake = Node("heartbeat_fake")
-        try:
-            beats = fake.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-            os.kill(next(iter(children)), signal.SIGSTOP)
-            faked_at, step = time.monotonic(), 10**6
-            while launcher.poll() is None and time.monotonic() - faked_at < 30:
-                step += 10  # "every node makes progress"
-                status = [
-                    DiagnosticStatus(name=f"/{name}", message="running", values=[KeyValue(key="step", value=str(step))])
-                    for name in NODES
-                ]
-                beats.publish(DiagnosticArray(status=status))
-                time.sleep(0.05)
-            launcher.wait(timeout=60)
-        finally:
-            fake.destroy_node()
-            rclpy.shutdown()
-    err = log.read_text()
-    assert launcher.returncode == 1, err[-2000:]
+    def publisher(node: Node) -> Callable[[], None]:
+        beats = node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        progress = itertools.count(10**6, 10)  # "every node makes progress"
+
+        def publish() -> None:
+            values = [KeyValue(key="step", value=str(next(progress)))]
+            beats.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"/{n}", values=values) for n in NODES]))
+
+        return publish
+
+    def stop_the_container(children: dict[int, str]) -> None:
+        os.kill(next(iter(children)), signal.SIGSTOP)
+
+    err = _run_with_intruder(tmp_path, "composed", "heartbeat_fake", publisher, before=stop_the_container)
     last = err.strip().splitlines()[-1]
     assert "a foreign publisher on /diagnostics: node /heartbeat_fake (GID " in last or "is stopped" in last, last
-    assert "Traceback" not in err and launcher.stdout.read() == ""
-    assert not any(alive(pid) for pid in children)
 
 
 def test_a_second_graph_on_the_domain_is_refused_and_the_first_runs_on(tmp_path):

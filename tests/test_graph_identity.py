@@ -1,5 +1,5 @@
-"""colpitts_graph.identity: the run's publishers by identity (GID), not by name; the rule alone, then in the ring
-nodes' guard and the launcher's supervisor with nodes of one rclpy context."""
+"""colpitts_graph.identity: the run's publishers by identity (GID), not by name; the rule alone, then in the
+launcher's supervisor with nodes of one rclpy context (the ring nodes' guard: test_graph_node_support.py)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from in_process import spin_until
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Int64
 
 from colpitts_bringup.supervisor import SupervisorNode
 from colpitts_graph.identity import NAMING_GRACE_S, UNNAMED_GRACE_S, Endpoint, PublisherIdentity, format_gid
-from colpitts_graph.node_support import ForeignPublisherError, PublisherGuard
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import CLOCK_QOS, DIAGNOSTICS_QOS, RING_NODES, RING_QOS
+from colpitts_graph.topics import CLOCK_QOS, DIAGNOSTICS_QOS, RING_NODES
 
 pytestmark = pytest.mark.ros
 
@@ -61,30 +59,6 @@ def test_every_expected_node_is_pinned_once_and_a_node_of_another_name_is_foreig
     fake = identity.check(Endpoint("/diagnostics", "/heartbeat_fake", IMPOSTOR), now=1.0)
     assert fake is not None and "node /heartbeat_fake" in fake.message
     assert "(only /colpitts_master, /colpitts_slave may publish there)" in fake.message
-
-
-def test_the_guard_ends_the_run_on_a_second_node_of_the_expected_name(context):
-    topic = "/identity_test/state"
-    guarded, own = Node("guarded"), Node("own_publisher")
-    PublisherGuard(guarded, {topic: "own_publisher"})
-    own.create_publisher(Int64, topic, RING_QOS)
-    spinner = Spinner([guarded])
-    nodes = [guarded, own]
-    try:
-        spin_until(spinner, lambda: guarded.count_publishers(topic) == 1, timeout_s=5.0)
-        started = time.monotonic()
-        while time.monotonic() - started < 0.3:  # three checks: the expected publisher is pinned, no intruder
-            spinner.spin_once(0.05)
-        nodes.append(impostor := Node("own_publisher"))  # the same name, in the same namespace
-        impostor.create_publisher(Int64, topic, RING_QOS)
-        with pytest.raises(ForeignPublisherError) as raised:
-            spin_until(spinner, lambda: False, timeout_s=5.0)
-    finally:
-        spinner.close()
-        for node in nodes:
-            node.destroy_node()
-    assert f"a foreign publisher on {topic}: node /own_publisher (GID " in str(raised.value)
-    assert "not the run's own /own_publisher, GID " in str(raised.value)
 
 
 def test_the_supervisor_pins_the_run_s_clock_publisher_names_a_foreign_one_and_takes_no_heartbeat_meanwhile(context):

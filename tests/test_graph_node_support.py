@@ -50,7 +50,14 @@ def test_a_non_finite_value_blames_the_node_or_the_source_it_came_from(context):
     assert computed.value.node_name == received.value.node_name == "controller_under_test"
 
 
-def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_one(context):
+@pytest.mark.parametrize(
+    ("namespace", "why"),
+    [
+        ("/elsewhere", ""),  # the expected node's name in another namespace is another node
+        ("/", ", not the run's own /own_publisher, GID "),  # the same name: not the endpoint the guard pinned
+    ],
+)
+def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_one(context, namespace, why):
     topic = "/guard_test/state"
     guarded = Node("guarded")
     PublisherGuard(guarded, {topic: "own_publisher"})
@@ -63,18 +70,18 @@ def test_the_guard_ends_the_run_naming_a_foreign_publisher_and_not_the_expected_
         started = time.monotonic()
         while time.monotonic() - started < 0.3:  # three checks: the expected publisher is no intruder
             spinner.spin_once(0.05)
-        # The expected node's name in another namespace is another node.
-        nodes.append(intruder := Node("own_publisher", namespace="/elsewhere"))
+        nodes.append(intruder := Node("own_publisher", namespace=namespace))
         intruder.create_publisher(Int64, topic, RING_QOS)
         with pytest.raises(ForeignPublisherError) as raised:
-            spin_until(spinner, lambda: False, timeout_s=2.0)  # the guard's steady timer raises out of the spin
+            spin_until(spinner, lambda: False, timeout_s=5.0)  # the guard's steady timer raises out of the spin
     finally:
         spinner.close()
         for node in nodes:
             node.destroy_node()
     message = str(raised.value)
-    assert message.startswith(f"a foreign publisher on {topic}: node /elsewhere/own_publisher (GID ")
-    assert message.endswith(") (only /own_publisher may publish there); stopping")
+    intruder_name = f"{namespace.rstrip('/')}/own_publisher"
+    assert message.startswith(f"a foreign publisher on {topic}: node {intruder_name} (GID ")
+    assert why in message and message.endswith(" (only /own_publisher may publish there); stopping")
     assert raised.value.node_name == "guarded"
 
 

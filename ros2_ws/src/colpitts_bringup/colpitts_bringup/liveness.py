@@ -51,10 +51,6 @@ def read_thread(pid: int, *, proc: Path = Path("/proc")) -> ThreadReading | None
     return ThreadReading(state=stat[stat.rindex(")") + 2], cpu_ns=int(schedstat.split()[0]))
 
 
-def _silent_nodes(silent_for: Mapping[str, float], at_least_s: float) -> str:
-    return ", ".join(node for node, s in silent_for.items() if s >= at_least_s)
-
-
 @dataclass(frozen=True)
 class WatchedProcess:
     """A process of the run as the liveness watch sees it: how messages name it, its pid, its ring nodes."""
@@ -100,16 +96,13 @@ class LivenessWatch:
                 self._cpu_ns[process.pid] = reading.cpu_ns
             silent = {node: silent_for[node] for node in process.nodes}
             quiet_s, who = max(silent.values()), f"{process.label}, pid {process.pid}"
-
             if reading is not None and reading.state in _STOPPED_STATES and quiet_s >= STOPPED_AFTER_S:
-                state = _STOPPED_STATES[reading.state]
-                return (
-                    f"{who} is {state}: no heartbeat from {_silent_nodes(silent, STOPPED_AFTER_S)} for {quiet_s:.1f} s"
-                )
+                state = _STOPPED_STATES[reading.state]  # every node of a stopped process is stopped
+                return f"{who} is {state}: no heartbeat from {', '.join(process.nodes)} for {quiet_s:.1f} s"
             if quiet_s < self.hang_timeout_s:
                 self._slow.discard(process.pid)
                 continue
-            names = _silent_nodes(silent, self.hang_timeout_s)
+            names = ", ".join(node for node, s in silent.items() if s >= self.hang_timeout_s)
             idle_s = now - self._ran_at.get(process.pid, now) if reading is not None else quiet_s
             if idle_s >= self.hang_timeout_s:
                 ran = "its main thread has not run since" if reading is not None else "its process is not visible here"
