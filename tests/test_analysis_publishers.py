@@ -28,6 +28,7 @@ OWN = [
     ("/slave/state", "/colpitts_slave"),
     ("/controller/u", "/backstepping_controller"),
     ("/clock", "/colpitts_master"),
+    ("/run_parameters", "/colpitts_master"),
     ("/run_parameters", "/colpitts_slave"),
     ("/run_parameters", "/backstepping_controller"),
 ]
@@ -57,7 +58,7 @@ def _forged_slave_event() -> ParameterEvent:
     )
 
 
-def test_a_foreign_clock_publisher_recorded_makes_report_and_info_name_it_and_exit_1(tmp_path, trajectory, capsys):
+def test_a_foreign_clock_publisher_recorded_is_named_by_info_and_report_which_exits_1(tmp_path, trajectory, capsys):
     bag = tmp_path / "bag"
     write_trajectory_bag(bag, trajectory, publishers=_statuses(("/clock", "/intruder", 99)))
     [reason] = report(open_bag(bag))["not_trustworthy"]
@@ -65,7 +66,8 @@ def test_a_foreign_clock_publisher_recorded_makes_report_and_info_name_it_and_ex
     assert info(open_bag(bag))["not_trustworthy"] == [reason]
     assert main(["report", str(bag), "--no-figures"]) == 1
     assert f"NOT TRUSTWORTHY: {reason}" in capsys.readouterr().out
-    assert main(["info", str(bag)]) == 1
+    assert main(["info", str(bag)]) == 0  # info states the facts; the verdict (exit 1) is report's
+    assert f"NOT TRUSTWORTHY: {reason}" in capsys.readouterr().out
 
 
 def test_the_run_s_own_publishers_recorded_leave_the_bag_trusted(tmp_path, trajectory):
