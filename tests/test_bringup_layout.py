@@ -186,7 +186,8 @@ def test_the_bag_split_options_go_to_the_recorder_and_need_record(tmp_path):
     config = RunConfig(record_dir=bag, max_bag_size=10**6, max_bag_duration=60.0, namespace="run_a")
     [recorder] = [spec for spec in node_specs(config, params_files=[]) if spec.name == RECORDER_NODE]
     split = ("--max-bag-size", "1000000", "--max-bag-duration", "60.0")
-    assert recorder.args == (bag, *split, "--ros-args", "-r", "__ns:=/run_a", "-r", "/clock:=/run_a/clock")
+    in_namespace = ("-r", "__ns:=/run_a", "-r", "/clock:=/run_a/clock", "-r", "/diagnostics:=/run_a/diagnostics")
+    assert recorder.args == (bag, *split, "--ros-args", *in_namespace)
     [plain] = [spec for spec in node_specs(RunConfig(record_dir=bag), params_files=[]) if spec.name == RECORDER_NODE]
     assert plain.args == (bag,)
     with pytest.raises(ValueError, match="--max-bag-size and --max-bag-duration need --record"):
