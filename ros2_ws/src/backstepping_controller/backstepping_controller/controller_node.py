@@ -39,14 +39,15 @@ from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
+from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, SYNC_ERROR
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
     check_finite,
     connection_gap,
     declare_min_subscribers,
-    set_stamp,
     spin_nodes,
+    stamp,
     steady_timer,
 )
 from colpitts_graph.publish_log import CONTROL_RECORD
@@ -147,13 +148,12 @@ class ControllerNode(RingNode):
         self._sync_pub = self.create_publisher(SyncError, SYNC_ERROR_TOPIC, RING_QOS)
         self._sync_listened = False  # whether sync_error has subscribers (looked at every LISTENER_CHECK_PERIOD_S)
         steady_timer(self, LISTENER_CHECK_PERIOD_S, self._look_for_listeners)
-        self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS)
-        self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
+        # Serialized both ways (colpitts_graph.cdr): the same messages on the wire, without rclpy's conversions.
+        self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS, raw=True)
+        self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS, raw=True)
         self.create_service(SetBool, "~/enable", self.on_enable)
-        self._msg = ControlInput()
-        self._msg.header.frame_id = "controller"
-        self._sync_msg = SyncError()
-        self._sync_msg.header.frame_id = "controller"
+        self._encode_control = CONTROL_INPUT.encoder("controller")
+        self._encode_sync_error = SYNC_ERROR.encoder("controller")
 
     def _declare_conditions(self) -> Conditions:
         """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)
@@ -236,16 +236,18 @@ class ControllerNode(RingNode):
             return DiagnosticStatus.WARN, f"waiting for ~/enable at step {self._next_step}", values
         return DiagnosticStatus.OK, "running", values
 
-    def on_master_state(self, msg: OscillatorState) -> None:
+    def on_master_state(self, data: bytes) -> None:
         # The master runs at most a window (< RING_DEPTH) ahead: anything further is not this ring's, and is
         # not kept, so that a flood of such steps cannot grow the buffer.
-        if self._next_step <= msg.step < self._next_step + RING_DEPTH:
-            self._masters[msg.step] = (msg.x, msg.y, msg.z)
+        step, _, x, y, z = OSCILLATOR_STATE.decode_fields(data)
+        if self._next_step <= step < self._next_step + RING_DEPTH:
+            self._masters[step] = (x, y, z)
             self._compute()
 
-    def on_slave_state(self, msg: OscillatorState) -> None:
-        if self._next_step <= msg.step <= self._next_step + self._delay:
-            self._slaves[msg.step] = (msg.x, msg.y, msg.z)
+    def on_slave_state(self, data: bytes) -> None:
+        step, _, x, y, z = OSCILLATOR_STATE.decode_fields(data)
+        if self._next_step <= step <= self._next_step + self._delay:
+            self._slaves[step] = (x, y, z)
             self._compute()
 
     def next_deadline(self) -> float | None:
@@ -309,19 +311,14 @@ class ControllerNode(RingNode):
     def _publish(self, k: int, u: float, enabled: bool, *, measured: int) -> None:
         """Publish U_k (computed from the states measured at step ``measured``; -1: none) with the gains."""
         k1, k2, k3 = self._gains
-        msg = self._msg
-        msg.step, msg.t, msg.u, msg.enabled = k, k * self._h, u, enabled
-        set_stamp(msg.header, k * self._h)
-        msg.k1, msg.k2, msg.k3 = k1, k2, k3
+        t = k * self._h
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
-        self._pub.publish(msg)
+        self._pub.publish(self._encode_control(*stamp(t), k, t, u, enabled, k1, k2, k3))
 
     def _publish_sync_error(self, j: int, e1: float, e2: float, e3: float) -> None:
-        msg = self._sync_msg
-        msg.step, msg.t, msg.e1, msg.e2, msg.e3, msg.norm = j, j * self._h, e1, e2, e3, self._error_norm
-        set_stamp(msg.header, j * self._h)
-        self._sync_pub.publish(msg)
+        t = j * self._h
+        self._sync_pub.publish(self._encode_sync_error(*stamp(t), j, t, e1, e2, e3, self._error_norm))
 
     def _look_for_listeners(self) -> None:
         self._sync_listened = self._sync_pub.get_subscription_count() > 0

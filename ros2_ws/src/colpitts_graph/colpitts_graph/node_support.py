@@ -38,7 +38,6 @@ from colpitts_graph.descriptors import declare_described
 from colpitts_graph.identity import PublisherIdentity
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, absolute_name
-from colpitts_msgs.msg import OscillatorState
 
 FAULT_EXIT_STATUS = 1
 BAD_PARAMETER_EXIT_STATUS = 2
@@ -159,19 +158,14 @@ def connection_gap(
     return None
 
 
+def stamp(t: float) -> tuple[int, int]:
+    """(sec, nanosec) of the sim time ``t`` (s), to the nanosecond: the stamp of a ring message and /clock."""
+    return divmod(round(t * 1e9), 1_000_000_000)
+
+
 def set_stamp(header: Header, t: float) -> None:
-    """Stamp ``header`` with the sim time ``t`` (s), to the nanosecond, as /clock publishes it."""
-    header.stamp.sec, header.stamp.nanosec = divmod(round(t * 1e9), 1_000_000_000)
-
-
-def state_message(msg: OscillatorState, *, step: int, dt: float, state: tuple[float, float, float]) -> OscillatorState:
-    """Fill ``msg`` with the state at step ``step`` (t = step * dt, stamped with that sim time)."""
-    t = step * dt
-    msg.step = step
-    msg.t = t
-    set_stamp(msg.header, t)
-    msg.x, msg.y, msg.z = state
-    return msg
+    """Stamp ``header`` with the sim time ``t`` (s), as /clock publishes it."""
+    header.stamp.sec, header.stamp.nanosec = stamp(t)
 
 
 def check_overrides_declared(node: Node) -> None:

@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.cdr import OSCILLATOR_STATE
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
@@ -29,7 +30,7 @@ from colpitts_graph.node_support import (
     connection_gap,
     declare_initial_state,
     spin_nodes,
-    state_message,
+    stamp,
 )
 from colpitts_graph.publish_log import STATE_RECORD
 from colpitts_graph.ring_node import RingNode
@@ -98,10 +99,12 @@ class MasterNode(RingNode):
 
         self._state_pub = self.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
         self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
-        self._slave_sub = self.create_subscription(OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS)
+        # Serialized both ways (colpitts_graph.cdr): the same messages on the wire, without rclpy's conversions.
+        self._slave_sub = self.create_subscription(
+            OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS, raw=True
+        )
         self.create_service(Trigger, "~/start", self.on_start)
-        self._msg = OscillatorState()
-        self._msg.header.frame_id = "master"
+        self._encode_state = OSCILLATOR_STATE.encoder("master")
         self._clock_msg = Clock()
 
         self._next = 0  # next step to publish
@@ -132,9 +135,9 @@ class MasterNode(RingNode):
         message = "running" if self._t0 is not None else "waiting for ~/start"
         return DiagnosticStatus.OK, message, {"step": self._next - 1}
 
-    def on_slave_state(self, msg: OscillatorState) -> None:
-        """S_k arrived: the window moves on."""
-        self._slave_step = msg.step
+    def on_slave_state(self, data: bytes) -> None:
+        """S_k arrived (serialized): the window moves on."""
+        self._slave_step = OSCILLATOR_STATE.decode_fields(data)[0]
         self._publish_due()
 
     def _publish_due(self) -> None:
@@ -148,12 +151,14 @@ class MasterNode(RingNode):
         period = self._h / self._rtf if self._rtf > 0.0 else math.nan
         while self._next <= limit:
             k = self._next
-            state_message(self._msg, step=k, dt=self._h, state=self._state)
-            self._clock_msg.clock = self._msg.header.stamp
+            t = k * self._h
+            sec, nanosec = stamp(t)
+            clock = self._clock_msg.clock
+            clock.sec, clock.nanosec = sec, nanosec
             self._clock_pub.publish(self._clock_msg)
             # Logged before publishing: a run counts as complete once its messages were received.
             self._log.append(time.perf_counter(), self._t0 + (k + 1) * period, k, *self._state)
-            self._state_pub.publish(self._msg)
+            self._state_pub.publish(self._encode_state(sec, nanosec, k, t, *self._state))
             self._next = k + 1
             if k < self._last:
                 self._state = rk4_step(*self._state, 0.0, self._h, self._params)

@@ -21,6 +21,7 @@ from std_srvs.srv import Trigger
 from colpitts_core.conditions import Conditions
 from colpitts_core.model import PAPER_PARAMS, SLAVE_X0, ColpittsParams
 from colpitts_core.stepper import rk4_step
+from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
@@ -28,7 +29,7 @@ from colpitts_graph.node_support import (
     connection_gap,
     declare_initial_state,
     spin_nodes,
-    state_message,
+    stamp,
 )
 from colpitts_graph.publish_log import STATE_RECORD
 from colpitts_graph.ring_node import RingNode
@@ -49,10 +50,10 @@ class SlaveNode(RingNode):
         self._ignored = 0  # control inputs not for the current step (logged at most once a second)
         self._params = self._declare_oscillator_parameters().as_tuple()
         self._pub = self.create_publisher(OscillatorState, SLAVE_STATE_TOPIC, RING_QOS)
-        self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS)
+        # Serialized both ways (colpitts_graph.cdr): the same messages on the wire, without rclpy's conversions.
+        self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS, raw=True)
         self.create_service(Trigger, "~/start", self.on_start)
-        self._msg = OscillatorState()
-        self._msg.header.frame_id = "slave"
+        self._encode_state = OSCILLATOR_STATE.encoder("slave")
 
     def _declare_oscillator_parameters(self) -> ColpittsParams:
         """Declare a, b, c, d, e (read-only) and return them, validated as a slave's (each > 0)."""
@@ -92,27 +93,28 @@ class SlaveNode(RingNode):
             return DiagnosticStatus.OK, "waiting for ~/start", {"step": -1}
         return DiagnosticStatus.OK, f"waiting for U_{self._step}", {"step": self._step}
 
-    def on_control(self, msg: ControlInput) -> None:
-        """U_k for the current step k: advance to S_{k+1} and publish it; others are not ours."""
-        if not self._started or msg.step != self._step:
+    def on_control(self, data: bytes) -> None:
+        """U_k (serialized) for the current step k: advance to S_{k+1} and publish it; others are not ours."""
+        step, _, u, *_ = CONTROL_INPUT.decode_fields(data)
+        if not self._started or step != self._step:
             self._ignored += 1
             self.get_logger().warning(
-                f"ignored control input for step {msg.step}, slave is at step {self._step} "
+                f"ignored control input for step {step}, slave is at step {self._step} "
                 f"({self._ignored} ignored so far)",
                 throttle_duration_sec=1.0,
             )
             return
-        check_finite(self, "control input", msg.step, (msg.u,), received=(CONTROL_TOPIC, CONTROLLER_NODE))
-        self._state = rk4_step(*self._state, msg.u, self._h, self._params)
+        check_finite(self, "control input", step, (u,), received=(CONTROL_TOPIC, CONTROLLER_NODE))
+        self._state = rk4_step(*self._state, u, self._h, self._params)
         self._step += 1
         check_finite(self, "slave state", self._step, self._state)
         self._publish()
 
     def _publish(self) -> None:
-        state_message(self._msg, step=self._step, dt=self._h, state=self._state)
+        t = self._step * self._h
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), math.nan, self._step, *self._state)
-        self._pub.publish(self._msg)
+        self._pub.publish(self._encode_state(*stamp(t), self._step, t, *self._state))
 
 
 def main(args: list[str] | None = None) -> int:
