@@ -1,0 +1,116 @@
+"""A ring message's cost in-process, as a message object vs as CDR bytes (colpitts_graph.cdr), side by side.
+
+Rows (us per message, median of interleaved rounds): rclpy's ``serialize_message`` / ``deserialize_message`` vs the
+codec's encode / decode of an OscillatorState; and what a ring node pays per message on a topic with one reader in
+the same process (the composed layout's case, RING_QOS): filling and publishing a message object vs encoding and
+publishing bytes, and taking a message object and reading its fields vs taking bytes (``raw=True``) and decoding.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import rclpy
+from rclpy.serialization import deserialize_message, serialize_message
+
+from colpitts_graph.cdr import OSCILLATOR_STATE
+from colpitts_graph.node_support import set_stamp
+from colpitts_graph.topics import RING_QOS
+from colpitts_msgs.msg import OscillatorState
+
+BATCH = 2000  # messages per round, well inside RING_QOS's depth
+ROUNDS = 7
+STATE = (0.25, -1.5, 3.0)
+
+
+def _per_message_us(rounds: list[float]) -> float:
+    return statistics.median(rounds) / BATCH * 1e6
+
+
+def _codec_rows() -> None:
+    msg = OscillatorState()
+    msg.header.frame_id = "master"
+    data = serialize_message(msg)
+    encode = OSCILLATOR_STATE.encoder("master")
+    calls = {
+        "rclpy serialize_message": lambda: serialize_message(msg),
+        "cdr encode": lambda: encode(1, 2, 3, 0.003, *STATE),
+        "rclpy deserialize_message": lambda: deserialize_message(data, OscillatorState),
+        "cdr decode_fields": lambda: OSCILLATOR_STATE.decode_fields(data),
+    }
+    times: dict[str, list[float]] = {name: [] for name in calls}
+    for _ in range(ROUNDS):
+        for name, call in calls.items():
+            start = time.perf_counter()
+            for _ in range(BATCH):
+                call()
+            times[name].append(time.perf_counter() - start)
+    print("| OscillatorState | us per message |\n|---|---|")
+    for name, rounds in times.items():
+        print(f"| {name} | {_per_message_us(rounds):.2f} |")
+
+
+def _publish_take_rows() -> None:
+    rclpy.init()
+    node = rclpy.create_node("bench_messages")
+    try:
+        pub_object = node.create_publisher(OscillatorState, "bench/object", RING_QOS)
+        pub_bytes = node.create_publisher(OscillatorState, "bench/bytes", RING_QOS)
+        sub_object = node.create_subscription(OscillatorState, "bench/object", lambda _: None, RING_QOS)
+        sub_bytes = node.create_subscription(OscillatorState, "bench/bytes", lambda _: None, RING_QOS, raw=True)
+        msg = OscillatorState()
+        msg.header.frame_id = "master"
+        encode = OSCILLATOR_STATE.encoder("master")
+        decode = OSCILLATOR_STATE.decode_fields
+        time.sleep(0.5)  # matching, in one process: immediate, but let discovery settle
+
+        def publish_object(k: int) -> None:
+            msg.step, msg.t = k, k * 1e-3
+            set_stamp(msg.header, k * 1e-3)
+            msg.x, msg.y, msg.z = STATE
+            pub_object.publish(msg)
+
+        def publish_bytes(k: int) -> None:
+            sec, nanosec = divmod(k * 1_000_000, 1_000_000_000)
+            pub_bytes.publish(encode(sec, nanosec, k, k * 1e-3, *STATE))
+
+        def take_object() -> None:
+            handle = sub_object.handle
+            while (taken := handle.take_message(OscillatorState, False)) is not None:
+                m = taken[0]
+                _ = (m.step, m.x, m.y, m.z)
+
+        def take_bytes() -> None:
+            handle = sub_bytes.handle
+            while (taken := handle.take_message(OscillatorState, True)) is not None:
+                _ = decode(taken[0])
+
+        rows = {"message object": (publish_object, take_object), "bytes + cdr": (publish_bytes, take_bytes)}
+        result: dict[tuple[str, str], list[float]] = {(kind, what): [] for kind in rows for what in ("publish", "take")}
+        for _ in range(ROUNDS):
+            for kind, (publish, take) in rows.items():
+                start = time.perf_counter()
+                for k in range(BATCH):
+                    publish(k)
+                middle = time.perf_counter()
+                take()
+                end = time.perf_counter()
+                result[kind, "publish"].append(middle - start)
+                result[kind, "take"].append(end - middle)
+        print("\n| one reader in the process (RING_QOS) | fill + publish, us | take + read, us |\n|---|---|---|")
+        for kind in rows:
+            publish_us, take_us = (_per_message_us(result[kind, what]) for what in ("publish", "take"))
+            print(f"| {kind} | {publish_us:.1f} | {take_us:.1f} |")
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+def main() -> None:
+    _codec_rows()
+    _publish_take_rows()
+
+
+if __name__ == "__main__":
+    main()
