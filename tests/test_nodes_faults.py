@@ -11,6 +11,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from std_srvs.srv import Trigger
 
 from backstepping_controller.controller_node import ControllerNode
@@ -29,10 +30,11 @@ def context():
     rclpy.shutdown()
 
 
-def _state(step: int, x: float) -> OscillatorState:
+def _state(step: int, x: float) -> bytes:
+    """A state as the ring's subscriptions hand it over: serialized."""
     msg = OscillatorState()
     msg.step, msg.x, msg.y, msg.z = step, x, 0.0, 0.0
-    return msg
+    return serialize_message(msg)
 
 
 def test_a_non_finite_input_to_the_slave_names_the_topic_and_its_publisher(context):
@@ -45,7 +47,7 @@ def test_a_non_finite_input_to_the_slave_names_the_topic_and_its_publisher(conte
             assert time.monotonic() < deadline
             time.sleep(0.05)
         with pytest.raises(NonFiniteError) as raised:
-            slave.on_control(ControlInput(step=0, u=math.nan))
+            slave.on_control(serialize_message(ControlInput(step=0, u=math.nan)))
     finally:
         feeder.destroy_node()
         slave.destroy_node()
