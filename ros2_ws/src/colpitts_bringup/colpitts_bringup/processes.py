@@ -88,11 +88,14 @@ def first_dead(processes: list[NodeProcess]) -> NodeProcess | None:
 
 
 def stop(processes: list[NodeProcess], *, grace_s: float = 5.0) -> dict[str, int]:
-    """SIGINT all of ``processes`` at once, SIGTERM after ``grace_s``, SIGKILL after another; name -> status.
+    """SIGTERM all of ``processes`` at once, SIGKILL after ``grace_s``; name -> status.
 
-    Each signal goes with a SIGCONT, so that a stopped (frozen) process can end as cleanly as the others.
+    SIGTERM, not SIGINT: every node process ends on either alike once its handler is set, but one still starting
+    Python dies of SIGTERM silently, where SIGINT makes the interpreter print a KeyboardInterrupt traceback from
+    its own start-up. Each signal goes with a SIGCONT, so that a stopped (frozen) process can end as cleanly as the
+    others.
     """
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         alive = [p for p in processes if p.exit_status() is None]
         if not alive:
             break
