@@ -1,6 +1,6 @@
 """Running the graph once (``launch``): start its processes, supervise the run, stop them, summarise.
 
-Phases: look for another graph (``PRE_SPAWN_LOOK_S``); start the processes;
+Phases: look for another graph (the discovery window); start the processes;
 wait until the graph is connected (polling services and endpoints, no fixed
 sleeps) and the discovery window is over; enable at once if --enable-at is 0;
 start the slave (S_0) and the master; supervise from the nodes' heartbeats
@@ -9,7 +9,7 @@ step; notice a dead process within 0.1 s, a stopped or hung one
 (``colpitts_bringup.liveness``), a publisher on the graph's topics or a node
 under one of its names that is not the run's own (``colpitts_graph.identity``),
 a stalled ring within ``STALL_TIMEOUT_S``; a status line on a terminal); stop
-the ring with SIGINT (then SIGTERM, SIGKILL), the recorder last; summarise the
+the ring with SIGTERM (then SIGKILL), the recorder last; summarise the
 nodes' publish logs, consumed as they grew (``RunLogs``, ticked with every poll)
 and once more after the nodes closed them, and check the nodes' latched run
 parameters against the summary (``run_parameters``).
@@ -62,8 +62,8 @@ STALL_TIMEOUT_S = 10.0
 SERVICE_TIMEOUT_S = 10.0
 DEATH_POLL_S = 0.1
 ENABLE_AHEAD_S = 0.5  # sim time before --enable-at at which the enable request is sent
-# The launcher looks PRE_SPAWN_LOOK_S for another graph before it starts any process, and again until the
-# discovery window (``RunConfig.discovery_window_s``) is over before it starts the ring.
+# The launcher looks for another graph for the discovery window (``RunConfig.discovery_window_s``), at least
+# PRE_SPAWN_LOOK_S, before it starts any process, and again while the graph connects.
 PRE_SPAWN_LOOK_S = 0.5
 RUN_FAILED = 1
 
@@ -94,10 +94,12 @@ def graph_already_there(counts: Counter[str], *, own: set[str], names: tuple[str
     return [name for name in names if counts[name] > (name in own)]
 
 
-def look_for_another_graph(node: SupervisorNode) -> None:
-    """DomainInUseError if another graph's nodes show up within ``PRE_SPAWN_LOOK_S`` (the middleware discovers in
-    its own threads: nothing to spin)."""
-    end = time.monotonic() + PRE_SPAWN_LOOK_S
+def look_for_another_graph(node: SupervisorNode, *, until: float) -> None:
+    """DomainInUseError if another graph's nodes show up before ``until`` (time.monotonic(); at least
+    ``PRE_SPAWN_LOOK_S`` from now). The middleware discovers in its own threads: nothing to spin. The whole
+    discovery window is spent here, before any process starts: a graph found only after this run's nodes came up
+    would see them as impostors of its own and end (the identity rule), so a refused launch must have started none."""
+    end = max(time.monotonic() + PRE_SPAWN_LOOK_S, until)
     while time.monotonic() < end and not _signals_received:
         refuse_if_domain_in_use(node, own={SUPERVISOR_NODE})
         time.sleep(0.05)
@@ -400,7 +402,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
         )
         discovery_end = time.monotonic() + config.discovery_window_s
         try:
-            look_for_another_graph(node)
+            look_for_another_graph(node, until=discovery_end)
         except DomainInUseError as error:
             node.destroy_node()
             rclpy.try_shutdown()
