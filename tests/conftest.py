@@ -17,11 +17,20 @@ import pytest
 if TYPE_CHECKING:
     from rclpy.node import Node
 
-# Domain IDs 1..100 are safe for Fast DDS port arithmetic; 0 and 42 are left to users.
-_domain = 1 + os.getpid() % 100
-if _domain == 42:
-    _domain = 43
-os.environ["ROS_DOMAIN_ID"] = str(_domain)
+
+def _session_domain() -> int:
+    """This session's ROS_DOMAIN_ID, one of 1..100 (safe for Fast DDS's port arithmetic) without 42 (left to users).
+
+    Under pytest-xdist each worker is a session of its own: the workers of one run take consecutive domains from
+    their common parent's PID, so they never share one; a plain run takes its own PID's.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER")  # "gw0", "gw1", ... in a worker; unset in a plain run
+    seed = os.getppid() * 8 + int(worker[2:]) if worker else os.getpid()
+    domains = [domain for domain in range(1, 101) if domain != 42]
+    return domains[seed % len(domains)]
+
+
+os.environ["ROS_DOMAIN_ID"] = str(_session_domain())
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 

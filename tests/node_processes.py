@@ -69,6 +69,19 @@ def alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").exists() and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
+def wait_until_it_catches(pid: int, sig: signal.Signals, *, timeout_s: float = 60.0) -> None:
+    """Return once ``pid`` has a handler for ``sig`` (/proc's SigCgt mask): e.g. SIGTERM, which Python itself does
+    not catch, once an entry point's first line (``interrupt.exit_on_interrupt``) has run."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        status = Path(f"/proc/{pid}/status").read_text()
+        caught = int(next(line for line in status.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
+        if caught >> (sig - 1) & 1:
+            return
+        assert time.monotonic() < deadline, f"process {pid} did not catch {sig.name} in {timeout_s} s"
+        time.sleep(0.005)
+
+
 # Each test session has its own ROS_DOMAIN_ID (conftest.py): no other graph can be on it, so a launcher need not look
 # for one for the default 3.5 s; the tests of that look (test_bringup_integrity.py) run with the default.
 PRIVATE_DOMAIN = ("--discovery-window", "0.5")

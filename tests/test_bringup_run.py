@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run
+from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run, wait_until_it_catches
 
 from colpitts_bringup import launcher
 from colpitts_core import cli_support
@@ -182,8 +182,9 @@ def _signal_the_slave(
 def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
     launcher, children, said_after, err = _signal_the_slave(tmp_path, layout, signal.SIGKILL)
     assert launcher.returncode == 1
-    # Noticed within 0.1 s (DEATH_POLL_S); the line comes after the others' clean stop (0.1-0.4 s here): 1 s on CI.
-    assert said_after < 1.0
+    # Noticed within 0.1 s (DEATH_POLL_S); the line comes after the others' stop, which may take its whole 5-s grace
+    # (processes.stop) on a busy machine (0.1-0.4 s on a quiet one, 2.1 s seen on CI).
+    assert said_after < 0.1 + 5.0 + 1.0
     assert HOLDERS[layout][1] in err and "died: killed by SIGKILL" in err
     assert "Traceback" not in err
     assert not any(alive(pid) for pid in children), "a node outlived the launcher"
@@ -191,11 +192,12 @@ def test_a_killed_node_ends_the_run_naming_it(tmp_path, layout):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-def test_a_stopped_node_ends_the_run_within_one_and_a_half_seconds_naming_it(tmp_path, layout):
+def test_a_stopped_node_ends_the_run_naming_it_as_stopped(tmp_path, layout):
     launcher, children, noticed_after, err = _signal_the_slave(tmp_path, layout, signal.SIGSTOP)
     assert launcher.returncode == 1
-    # Named once its heartbeats are 0.5 s late and the kernel says it is stopped (+ the polls of both loops).
-    assert noticed_after < 1.5
+    # Named once its heartbeats are 0.5 s late and the kernel says it is stopped (+ the polls of both loops): 0.6-1.0 s
+    # on a quiet machine, 1.8 s seen at load 14. Below the 4-s hang timeout, so it is the stop that was noticed.
+    assert noticed_after < 3.5
     line = next(line for line in err.splitlines() if "is stopped (SIGSTOP?)" in line)
     assert HOLDERS[layout][1] in line and "colpitts_slave" in line.split("no heartbeat from")[1]
     assert "Traceback" not in err
@@ -242,14 +244,18 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path, layout):
 
 
 def _interrupted_after(after_s: float, *args: str) -> tuple[subprocess.Popen, str, str]:
-    """A 60-s run with ``args``, sent SIGINT ``after_s`` after it was started: the process, its stdout and stderr."""
+    """A 60-s run with ``args``, sent SIGINT ``after_s`` after it was started, but not before its first line ran (a
+    signal before that is the interpreter's own start-up, which a loaded machine can stretch past 0.2 s): the
+    process, its stdout and stderr."""
+    started_at = time.monotonic()
     launcher = subprocess.Popen(
         [sys.executable, "-m", "colpitts_bringup", "--duration", "60", "--enable-at", "1", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(after_s)
+    wait_until_it_catches(launcher.pid, signal.SIGTERM)
+    time.sleep(max(0.0, after_s - (time.monotonic() - started_at)))
     launcher.send_signal(signal.SIGINT)
     out, err = launcher.communicate(timeout=60)
     return launcher, out, err

@@ -44,6 +44,7 @@ def true_minimum(evaluator):
     return k3, tss
 
 
+@pytest.mark.timeout(1800)  # 10 x 12,050 candidate runs of 70 s: ~70 s on a quiet machine, over 300 s at load 14
 def test_ten_seeded_sso_runs_reach_the_true_minimum(evaluator, true_minimum):
     k3_true, tss_true = true_minimum
     bounds = gain_bounds(b=0.8)

@@ -344,8 +344,11 @@ def test_a_run_with_foxglove_streams_every_topic_and_records_log_time_equal_stam
     for r in received:
         steps[r.topic].append(r.message.step)
     assert set(steps) == set(VIEWED)
-    for topic, forwarded in steps.items():  # 50 messages per second of sim time at 1 kHz: every 20th step
-        assert forwarded and all(k % 20 == 0 for k in forwarded) and forwarded == sorted(forwarded), topic
+    # 50 messages per second of sim time at 1 kHz: one per 20 steps, the first the bridge received of them (step
+    # 20 k on a quiet machine; a later one when a loaded machine lost the first from the best-effort subscription).
+    for topic, forwarded in steps.items():
+        periods = [k // 20 for k in forwarded]
+        assert forwarded and periods == sorted(set(periods)), topic
     path = bag / read_metadata(bag).relative_file_paths[0]
     counts = defaultdict(int)
     for message in read_ros2_messages(str(path), topics=list(VIEWED)):

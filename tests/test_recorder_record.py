@@ -81,7 +81,7 @@ def ros():
     rclpy.try_shutdown()
 
 
-def _until(executor, condition, timeout=30.0, what="condition"):
+def _until(executor, condition, timeout=120.0, what="condition"):  # a loaded machine starts a process slowly
     deadline = time.monotonic() + timeout
     while not condition():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
@@ -95,7 +95,7 @@ def _start_recorder(bag: Path, ros) -> subprocess.Popen:
     )
     try:  # a recorder left running would be "another graph" to every later launcher on this domain
         _until(executor, node.ready.service_is_ready, what="the recorder's ~/ready service")
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         while True:
             future = node.ready.call_async(Trigger.Request())
             _until(executor, future.done, what="a ~/ready answer")

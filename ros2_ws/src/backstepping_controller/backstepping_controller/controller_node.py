@@ -80,9 +80,10 @@ _DESCRIPTIONS = {
 _RANGES = gain_ranges(b=PAPER_PARAMS.b, k3_max=K3_MAX)
 
 
-def enable_response(*, enable: bool, enabled_from: int | None, next_step: int, dt: float) -> tuple[bool, str]:
-    """(success, message) of an enable/disable request at the moment ``next_step`` is the next step computed, the
-    controller being enabled from step ``enabled_from`` (None: disabled).
+def enable_response(*, enable: bool, enabled_from: int | None, next_step: int, dt: float) -> tuple[int | None, str]:
+    """(enabled_from after the request, message) of an enable/disable request at the moment ``next_step`` is the
+    next step computed, the controller being enabled from step ``enabled_from`` (None: disabled). Every request
+    succeeds.
 
     Asking for the state the controller already has succeeds and changes nothing, as ROS services that set a
     state usually answer (a script that enables twice is not failing); the message says so, and since when: after
@@ -93,8 +94,8 @@ def enable_response(*, enable: bool, enabled_from: int | None, next_step: int, d
         since = (
             f"enabled from step {enabled_from}, t = {enabled_from * dt:.6f} s" if enable else f"next step {next_step}"
         )
-        return True, f"already {verb}; nothing changed ({since})"
-    return True, f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
+        return enabled_from, f"already {verb}; nothing changed ({since})"
+    return (next_step if enable else None), f"{verb} from step {next_step} (t = {next_step * dt:.6f} s)"
 
 
 class ControllerNode(RingNode):
@@ -205,12 +206,10 @@ class ControllerNode(RingNode):
         """Enable (data = true) or disable the controller from the next step it computes (enabling: from
         ``enable_step`` if that is later)."""
         effective = max(self._next_step, self._enable_step) if request.data else self._next_step
-        changes = request.data != (self._enabled_from is not None)
-        response.success, response.message = enable_response(
+        self._enabled_from, response.message = enable_response(
             enable=request.data, enabled_from=self._enabled_from, next_step=effective, dt=self._h
         )
-        if changes:
-            self._enabled_from = effective if request.data else None
+        response.success = True
         self.get_logger().info(response.message)
         waiting = self._waiting_for_request()
         self._requested = True

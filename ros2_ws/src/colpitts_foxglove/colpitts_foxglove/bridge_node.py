@@ -6,7 +6,8 @@ serialized CDR bytes as they came, never decoded and re-encoded, to one Foxglove
 ``cdr``, schema ``ros2msg`` with the type's full definition (the one the bags hold), so Foxglove's Plot, Raw
 Messages and State Transitions panels decode them as they decode a bag. Each topic is decimated on its stamps: the
 first message of every 1 / ``forward_rate_hz`` of sim time is forwarded (steps 0, 10, 20, ... at 1 kHz and 100 Hz,
-the same steps on every topic), with its stamp as the log time, as in the bags. The loop sleeps
+the same steps on every topic, unless the first of a period was lost on the way: the subscriptions are best-effort
+and keep the last ``VIEWER_DEPTH``), with its stamp as the log time, as in the bags. The loop sleeps
 ``BATCH_S`` after each wake-up, so that one wake-up takes a batch rather than one message.
 
 No message's content can stop the view. A message whose stamp cannot be read (too short, a negative second),
