@@ -70,11 +70,10 @@ def test_tune_same_seed_same_result_and_text_output():
         (["--out", "/tmp"], "argument --out: /tmp is a directory; name a file"),  # refused before tuning, not after
     ],
 )
-def test_tune_bad_input_is_one_line_naming_the_option_and_exit_2(args, word):
-    done = sso_tuner("tune", "--t-final", "1", *args)
-    assert done.returncode == 2
-    assert done.stdout == "" and len(done.stderr.strip().splitlines()) == 1 and word in done.stderr
-    assert "Traceback" not in done.stderr
+def test_tune_bad_input_is_one_line_naming_the_option_and_exit_2(capsys, args, word):
+    status, out, err = in_process(capsys, "tune", "--t-final", "1", *args)
+    assert status == 2
+    assert out == "" and len(err.strip().splitlines()) == 1 and word in err
 
 
 def test_experiments_writes_table_csv_json_and_figure_that_agree(tmp_path):

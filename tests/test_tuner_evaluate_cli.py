@@ -24,10 +24,10 @@ def evaluate(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def test_json_output_has_the_tss_of_the_batch_evaluator_and_the_closed_form():
-    done = evaluate("--k1", "0.1", "--k3", "2.5", "--t-final", "10", "--json")
-    assert done.returncode == 0, done.stderr
-    result = json.loads(done.stdout)
+def test_json_output_has_the_tss_of_the_batch_evaluator_and_the_closed_form(capsys):
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0.1", "--k3", "2.5", "--t-final", "10", "--json")
+    assert status == 0, err
+    result = json.loads(out)
     expected = evaluate_tss(np.array([[0.1, 2.5]]), Scenario(t_final=10.0))[0]
     assert result["tss"] == expected
     assert (result["k1"], result["k3"], result["dt"], result["t_final"], result["enable_at"]) == (
@@ -40,16 +40,18 @@ def test_json_output_has_the_tss_of_the_batch_evaluator_and_the_closed_form():
     assert result["tss_closed_form"] == pytest.approx(result["tss"], rel=3e-3)
 
 
-def test_closed_form_is_left_out_when_the_controller_starts_late():
-    done = evaluate("--k1", "0", "--k3", "2.5", "--t-final", "12", "--enable-at", "10", "--dt", "0.002", "--json")
-    result = json.loads(done.stdout)
+def test_closed_form_is_left_out_when_the_controller_starts_late(capsys):
+    args = ("--k1", "0", "--k3", "2.5", "--t-final", "12", "--enable-at", "10", "--dt", "0.002", "--json")
+    status, out, _ = in_process(capsys, "evaluate", *args)
+    assert status == 0
+    result = json.loads(out)
     assert "tss_closed_form" not in result
     assert result["tss"] == evaluate_tss(np.array([[0.0, 2.5]]), Scenario(dt=0.002, t_final=12.0, enable_at=10.0))[0]
 
 
-def test_text_output_names_the_gains():
-    done = evaluate("--k1", "0", "--k3", "2.5", "--t-final", "5")
-    assert done.returncode == 0 and done.stdout.startswith("TSS = ") and "k3 = 2.5" in done.stdout
+def test_text_output_names_the_gains(capsys):
+    status, out, _ = in_process(capsys, "evaluate", "--k1", "0", "--k3", "2.5", "--t-final", "5")
+    assert status == 0 and out.startswith("TSS = ") and "k3 = 2.5" in out
 
 
 @pytest.mark.parametrize(
@@ -65,12 +67,12 @@ def test_text_output_names_the_gains():
         (["--k3", "1"], "--k1"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args, word):
-    done = evaluate(*args)
-    assert done.returncode == 2
-    assert done.stdout == ""
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and word in lines[0] and "Traceback" not in done.stderr
+def test_bad_input_is_one_line_and_exit_2(capsys, args, word):
+    status, out, err = in_process(capsys, "evaluate", *args)
+    assert status == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0]
 
 
 def _strict_json(text: str) -> dict:
@@ -94,10 +96,10 @@ def test_a_diverging_loop_is_reported_with_its_step_and_valid_json():
     assert plain.returncode == 1 and plain.stdout == "" and "diverged at step 52" in plain.stderr
 
 
-def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers():
-    done = evaluate("--k1", "0", "--k3", "2.5", "--dt", "1e-9")  # 7e10 steps: a MemoryError before
-    assert done.returncode == 2 and done.stdout == ""
-    line = done.stderr.strip()
+def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers(capsys):
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0", "--k3", "2.5", "--dt", "1e-9")  # 7e10 steps
+    assert status == 2 and out == ""  # a MemoryError before
+    line = err.strip()
     assert len(line.splitlines()) == 1 and line.startswith("sso_tuner: error: dt = 1e-09 s over t_final = 70.0 s")
     assert "1,564.6 GiB" in line and "GiB available" in line
 
