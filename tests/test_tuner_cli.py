@@ -43,12 +43,15 @@ def test_tune_json_is_one_object_whose_gains_have_the_reported_tss(algorithm, tm
     assert record["wall_s"] > 0.0
 
 
-def test_tune_same_seed_same_result_and_text_output():
-    first, second = (json.loads(sso_tuner("tune", *SHORT, "--seed", "2", "--json").stdout) for _ in range(2))
+def test_tune_same_seed_same_result_and_text_output(capsys):
+    # One run in a process of its own, one in this one: nothing of a process (hash seeds, import order) enters.
+    first = json.loads(sso_tuner("tune", *SHORT, "--seed", "2", "--json").stdout)
+    status, out, _ = in_process(capsys, "tune", *SHORT, "--seed", "2", "--json")
+    second = json.loads(out)
     first.pop("wall_s"), second.pop("wall_s")
-    assert first == second
-    text = sso_tuner("tune", *SHORT, "--seed", "2")
-    assert text.returncode == 0 and text.stdout.startswith("SSO (seed 2") and "TSS = " in text.stdout
+    assert status == 0 and first == second
+    status, text, _ = in_process(capsys, "tune", *SHORT, "--seed", "2")
+    assert status == 0 and text.startswith("SSO (seed 2") and "TSS = " in text
 
 
 @pytest.mark.parametrize(
