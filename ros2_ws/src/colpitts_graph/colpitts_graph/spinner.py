@@ -44,6 +44,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
+from colpitts_graph.stall_trace import StallTrace
+
 SWEEP_BUDGET_S = 0.005
 
 
@@ -96,10 +98,13 @@ class Spinner:
         self._wait_set = _rclpy.WaitSet(
             len(subscriptions), 0, len(timers), len(clients), len(services), 0, context.handle
         )
+        self._trace = StallTrace.from_env()
 
     def close(self) -> None:
         """Release the handles (before the nodes are destroyed)."""
         self._stack.close()
+        if self._trace is not None:
+            self._trace.close()
         self.executor.shutdown(timeout_sec=0)
 
     def _next_due(self) -> float | None:
@@ -109,8 +114,10 @@ class Spinner:
     def spin_once(self, timeout_s: float) -> None:
         """Wait at most ``timeout_s`` (less if a deadline is due) and run whatever is ready."""
         wait_set = self._wait_set
+        trace = self._trace
+        start = time.perf_counter()
         if (due := self._next_due()) is not None:
-            timeout_s = max(0.0, min(timeout_s, due - time.perf_counter()))
+            timeout_s = max(0.0, min(timeout_s, due - start))
         wait_set.clear_entities()
         for handle in self._sub_handles:
             wait_set.add_subscription(handle)
@@ -121,23 +128,36 @@ class Spinner:
         for handle in self._timer_handles:
             wait_set.add_timer(handle)
         wait_set.wait(round(timeout_s * 1e9))
+        if trace is not None:
+            marks, ran = [start, time.perf_counter()], []
         other = bool(wait_set.get_ready_entities("service") or wait_set.get_ready_entities("client"))
         took = _take_all([take for i, take in enumerate(self._takes) if wait_set.is_ready("subscription", i)])
         sweep_until = time.perf_counter() + SWEEP_BUDGET_S
         while took and self._sweep and time.perf_counter() < sweep_until:
             took = _take_all(self._takes)
+        if trace is not None:
+            marks.append(time.perf_counter())
         if self._paced:
             now = time.perf_counter()
             for node in self._paced:
                 if (due := node.next_deadline()) is not None and now >= due:
                     node.on_deadline()
+        if trace is not None:
+            marks.append(time.perf_counter())
         for i, handle in enumerate(self._timer_handles):
             # is_timer_ready: a cancelled timer can be reported ready (rclpy's executor checks it too).
             if wait_set.is_ready("timer", i) and handle.is_timer_ready():
                 handle.call_timer()
                 self._timer_callbacks[i]()
+                if trace is not None:
+                    ran.append(getattr(self._timer_callbacks[i], "__qualname__", "timer"))
+        if trace is not None:
+            marks.append(time.perf_counter())
         if other:
             self.executor.spin_once(timeout_sec=0)
+        if trace is not None:
+            marks.append(time.perf_counter())
+            trace.turn(marks, max(0.0, marks[1] - start - timeout_s), ran)
 
     def spin(self, *, stop: Callable[[], bool], poll_s: float = 0.1, batch_s: float = 0.0) -> None:
         """Spin until ``stop()`` is true (checked at least every ``poll_s``) or the context is shut down.
