@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from colpitts_bringup.latency import LatencyHistogram
+from colpitts_bringup.orchestration import realtime_record
 from colpitts_bringup.summary import StreamingTiming, format_text, summarize
 from colpitts_core.cost import tss
 from colpitts_core.run_record import RunFacts, RunRecord, StreamingRunFacts, changes, enable_timeline, gains_timeline
+from colpitts_graph.realtime import Observed
 
 
 def _record(n: int = 6) -> RunRecord:
@@ -164,3 +166,14 @@ def test_a_diverged_run_has_null_error_figures_and_the_step():
     assert summary["tss_after_enable"] is None and summary["final_error_norm"] is None
     assert "diverged_at_step   3" in format_text(summary)
     assert summarize(_facts(_record()), stats={}, layout="composed", bag=None)["diverged_at_step"] is None
+
+
+def test_the_text_states_each_process_s_real_time_setup_and_what_was_refused():
+    observed = {"launcher": Observed(19, (0,), 0), "container c (m, s, k)": Observed(20, (1,), 150 * 1024)}
+    refused = ["node colpitts_recorder: SCHED_FIFO 18 refused: Operation not permitted"]
+    summary = summarize(_facts(_record()), stats={}, layout="composed", bag=None)
+    text = format_text(summary | {"realtime": realtime_record(observed, refused)})
+    assert "real-time setup    launcher: SCHED_FIFO 19, memory not locked, CPU 0" in text
+    assert "real-time setup    container c (m, s, k): SCHED_FIFO 20, memory locked (150 MiB), CPU 1" in text
+    assert "not applied        node colpitts_recorder: SCHED_FIFO 18 refused: Operation not permitted" in text
+    assert "real-time setup" not in format_text(summary)  # a summary without one (as fast as possible) says none

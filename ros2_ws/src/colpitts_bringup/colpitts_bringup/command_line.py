@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from colpitts_bringup.config import DISCOVERY_S, LAYOUTS, RunConfig
+from colpitts_bringup.config import DEFAULT_PRIORITY, DISCOVERY_S, LAYOUTS, RunConfig
 from colpitts_bringup.liveness import DEFAULT_HANG_TIMEOUT_S, STOPPED_AFTER_S
 from colpitts_core.cli_support import (
     ArgumentParser,
@@ -126,9 +126,21 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
     parser.add_argument(
         "--priority",
         type=int,
-        default=0,
-        metavar="1..99",
-        help="real time only: run the ring nodes under SCHED_FIFO at this priority (needs the right)",
+        default=None,
+        metavar="0..99",
+        help=f"real time only: run the ring nodes and the launcher under SCHED_FIFO at this priority (default "
+        f"{DEFAULT_PRIORITY}, 0: none); refused without the right, which the summary says",
+    )
+    parser.add_argument(
+        "--lock-memory",
+        action="store_true",
+        help="real time only: the ring's processes lock their memory in RAM (mlockall); refused, the summary says",
+    )
+    parser.add_argument(
+        "--pin-cpus",
+        action="store_true",
+        help="real time only: the ring's processes on the last CPU alone, the launcher, recorder and live view on "
+        "the others",
     )
     parser.add_argument(
         "--discovery-window",
@@ -184,6 +196,8 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         window=args.window,
         lead=args.lead,
         priority=args.priority,
+        lock_memory=args.lock_memory,
+        pin_cpus=args.pin_cpus,
         discovery_window_s=args.discovery_window,
         hang_timeout_s=args.hang_timeout,
         namespace=args.namespace,

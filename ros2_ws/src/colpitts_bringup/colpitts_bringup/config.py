@@ -36,6 +36,9 @@ def check_namespace(text: str) -> str:
     return namespace
 
 
+DEFAULT_PRIORITY = 20  # SCHED_FIFO of the ring in real time: above every ordinary process, below the kernel's own
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """One run of the graph, validated at construction (the scenario checks duration, rate and enable time)."""
@@ -47,7 +50,9 @@ class RunConfig:
     enable_at: float = 20.0
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
-    priority: int = 0
+    priority: int | None = None  # SCHED_FIFO priority of the ring in real time; None: DEFAULT_PRIORITY
+    lock_memory: bool = False  # real time: the ring's processes mlockall their memory
+    pin_cpus: bool = False  # real time: the ring's processes on one CPU, everything else on the others
     discovery_window_s: float = DISCOVERY_S
     hang_timeout_s: float = DEFAULT_HANG_TIMEOUT_S
     namespace: str = "/"
@@ -71,9 +76,9 @@ class RunConfig:
             raise ValueError(f"--rate must lie in [{low:.0f}, {high:.0f}] steps per second, got {self.rate_hz!r}")
         if not lead_window_admissible(self.lead, self.window):
             raise ValueError(f"need 0 <= --lead < --window <= {MAX_WINDOW}, got {self.lead} and {self.window}")
-        if self.priority and not (self.rtf > 0 and 1 <= self.priority <= 99):
+        if self.priority is not None and not (self.priority == 0 or (self.rtf > 0 and 1 <= self.priority <= 99)):
             raise ValueError(
-                "--priority needs 1..99 and --rtf > 0 (as fast as possible at real-time priority "
+                "--priority needs 1..99 (0: none) and --rtf > 0 (as fast as possible at real-time priority "
                 f"would starve the machine), got {self.priority} with rtf {self.rtf}"
             )
         if not self.rtf >= 0:
@@ -98,6 +103,13 @@ class RunConfig:
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:
             check_params_file(self.params_file, namespace=self.namespace)
+
+    @property
+    def fifo_priority(self) -> int:
+        """The ring's SCHED_FIFO priority (0: none): ``priority``, by default ``DEFAULT_PRIORITY`` in real time."""
+        if self.priority is not None:
+            return self.priority
+        return DEFAULT_PRIORITY if self.rtf > 0 else 0
 
     @property
     def scenario(self) -> Scenario:

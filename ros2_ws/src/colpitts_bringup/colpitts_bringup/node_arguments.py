@@ -9,6 +9,7 @@ with the same parameters, so the run is the same scheme step for step.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import yaml
@@ -19,6 +20,7 @@ from colpitts_bringup.processes import NodeSpec
 from colpitts_bringup.run_logs import log_path
 from colpitts_bringup.supervisor import RING_NODES, expected_endpoints
 from colpitts_graph.condition_parameters import condition_parameters
+from colpitts_graph.realtime import fifo_below
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
@@ -90,19 +92,30 @@ def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ..
     return tuple(path for path, _ in files)
 
 
-def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeSpec]:
+def node_specs(
+    config: RunConfig,
+    *,
+    params_files: Sequence[Path],
+    cpus: tuple[frozenset[int], frozenset[int]] | None = None,
+) -> list[NodeSpec]:
     """The processes of a run: the ring (one container, or one process per node), the live view's bridge and,
     when recording, the recorder last, all in the run's namespace. Every ring process gets ``params_files`` in
-    order."""
+    order and ``config.fifo_priority`` (the recorder and the bridge ``fifo_below`` it), and locks its memory with
+    ``config.lock_memory`` in real time. ``cpus``: (the ring's, the others'), ``colpitts_graph.realtime.split_cpus``;
+    None: not pinned."""
     in_namespace = namespace_arguments(config.namespace)
     ros_args = ("--ros-args", *in_namespace)
     for path in params_files:
         ros_args += ("--params-file", str(path))
     if config.layout == "composed":
         components = tuple(NODE_PACKAGES[node][1] for node in RING_NODES)
-        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), config.priority, RING_NODES)]
+        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), nodes=RING_NODES)]
     else:
-        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, config.priority, (node,)) for node in RING_NODES]
+        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, nodes=(node,)) for node in RING_NODES]
+    ring_cpus, other_cpus = cpus or (frozenset(), frozenset())
+    others_priority = fifo_below(config.fifo_priority, 2)
+    lock = config.lock_memory and config.rtf > 0
+    specs = [replace(spec, fifo_priority=config.fifo_priority, cpus=ring_cpus, lock_memory=lock) for spec in specs]
     if config.foxglove_port is not None:
         bridge_parameters = {
             "port": config.foxglove_port,
@@ -115,9 +128,13 @@ def node_specs(config: RunConfig, *, params_files: Sequence[Path]) -> list[NodeS
             *in_namespace,
             *(a for k, v in bridge_parameters.items() for a in ("-p", f"{k}:={v}")),
         )
-        specs.append(NodeSpec(FOXGLOVE_NODE, "colpitts_foxglove", bridge_args, nodes=(FOXGLOVE_NODE,)))
+        specs.append(
+            NodeSpec(FOXGLOVE_NODE, "colpitts_foxglove", bridge_args, others_priority, (FOXGLOVE_NODE,), other_cpus)
+        )
     if config.record_dir is not None:
         recorder_args = (config.record_dir, *split_arguments(config.max_bag_size, config.max_bag_duration))
         recorder_args += ("--ros-args", *in_namespace) if in_namespace else ()
-        specs.append(NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, nodes=(RECORDER_NODE,)))
+        specs.append(
+            NodeSpec(RECORDER_NODE, "colpitts_recorder", recorder_args, others_priority, (RECORDER_NODE,), other_cpus)
+        )
     return specs

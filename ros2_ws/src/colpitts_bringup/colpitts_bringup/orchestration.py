@@ -17,6 +17,7 @@ parameters against the summary (``run_parameters``).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -46,6 +47,7 @@ from colpitts_core.condition_options import conditions_record
 from colpitts_core.cost import divergence_message
 from colpitts_graph.identity import graph_publishers
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
+from colpitts_graph.realtime import Observed, fifo_below, observe, split_cpus, this_thread
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import (
     CONTROLLER_NODE,
@@ -149,6 +151,7 @@ class RunDriver:
             hang_timeout_s=config.hang_timeout_s,
         )
         self.stall_timeout_s = max(STALL_TIMEOUT_S, config.hang_timeout_s)
+        self.realtime: dict[str, Observed] = {}  # each process's real-time setup as read back once the ring ran
 
     def spin_until(self, condition: Callable[[], object], *, timeout_s: float, what: Callable[[], str]) -> object:
         """Spin until ``condition()`` is truthy; RunError on a dead node, on a stopped or hung one once the graph is
@@ -273,6 +276,7 @@ class RunDriver:
             self.spin_until(lambda: self.enable_message, timeout_s=SERVICE_TIMEOUT_S, what=lambda: "no enable response")
         self.call_until_success(node.slave_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
         self.call_until_success(node.master_start, Trigger.Request(), timeout_s=CONNECT_TIMEOUT_S)
+        self.realtime = observe_processes(self.processes)  # the ring locked its memory before it could start
         # The controller applies an early request at exactly enable_step (and waits there for a late one).
         request_from = enable_step - round(ENABLE_AHEAD_S * self.config.rate_hz)
         progress, progress_at, next_poll = None, time.monotonic(), 0.0
@@ -383,13 +387,56 @@ class LaunchResult:
             raise ValueError("a run that succeeded has a summary")
 
 
+def observe_processes(processes: list[NodeProcess]) -> dict[str, Observed]:
+    """label -> the real-time setup of each process still running, and the launcher's (``observe``)."""
+    observed = {"launcher": observe(os.getpid())}
+    for p in processes:
+        with contextlib.suppress(ProcessLookupError, FileNotFoundError):  # it ended meanwhile: check_alive says
+            observed[p.spec.label] = observe(p.popen.pid)
+    return observed
+
+
+def realtime_record(observed: dict[str, Observed], not_applied: list[str]) -> dict:
+    """The summary's ``realtime``: each process's setup as the kernel reports it, and what was refused."""
+    processes = {
+        label: {"fifo_priority": o.fifo_priority, "cpus": list(o.cpus), "locked_kib": o.locked_kib}
+        for label, o in observed.items()
+    }
+    return {"processes": processes, "not_applied": not_applied}
+
+
 def launch(config: RunConfig, *, save_path: str | None = None, status_line: StatusLine | None = None) -> LaunchResult:
-    """Run the graph once; a run that diverged fails with its summary and the step where it diverged."""
+    """Run the graph once; a run that diverged fails with its summary and the step where it diverged.
+
+    In real time the ring runs under SCHED_FIFO at ``config.fifo_priority``, the launcher, recorder and bridge
+    below it (``fifo_below``); with
+    ``config.pin_cpus`` the ring's processes go on one CPU and the launcher, recorder and bridge on the others
+    (``split_cpus``); with ``config.lock_memory`` the ring locks its memory. Whatever the kernel refuses is listed
+    in the summary's ``realtime``.
+    """
     for sig in (signal.SIGINT, signal.SIGTERM):  # explicitly: a background job inherits SIGINT ignored
         signal.signal(sig, _interrupt)
-    # Before rclpy starts its threads, so that they inherit it: FIFO nodes must not starve the liveness checks.
-    if config.priority:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(config.priority))
+    pinned = config.pin_cpus and config.rtf > 0
+    cpus = split_cpus(frozenset(os.sched_getaffinity(0))) if pinned else None
+    not_applied = ["CPU affinity: fewer than two CPUs"] if pinned and cpus is None else []
+    # Before rclpy starts its threads, so that they inherit it: FIFO nodes must not starve the liveness checks,
+    # and the launcher's own work (the status line, the logs, the relays of the nodes' output) stays off the
+    # ring's CPU.
+    launcher_priority = fifo_below(config.fifo_priority, 1)
+    with this_thread(fifo_priority=launcher_priority, cpus=cpus[1] if cpus else frozenset()) as refused:
+        return _launch(
+            config, save_path=save_path, status_line=status_line, cpus=cpus, not_applied=not_applied + refused
+        )
+
+
+def _launch(
+    config: RunConfig,
+    *,
+    save_path: str | None,
+    status_line: StatusLine | None,
+    cpus: tuple[frozenset[int], frozenset[int]] | None,
+    not_applied: list[str],
+) -> LaunchResult:
     status_line = status_line or StatusLine(sys.stdout, active=False)
     with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
@@ -407,7 +454,8 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
             node.destroy_node()
             rclpy.try_shutdown()
             return LaunchResult(USAGE_ERROR, error=str(error))
-        processes = [NodeProcess(spec) for spec in node_specs(config, params_files=params_files)]
+        processes = [NodeProcess(spec) for spec in node_specs(config, params_files=params_files, cpus=cpus)]
+        not_applied += [f"{p.spec.label}: {why}" for p in processes for why in p.refused]
         ring = [p for p in processes if p.name != RECORDER_NODE]
         recorder = [p for p in processes if p.name == RECORDER_NODE]
         status, error = 0, None
@@ -454,6 +502,7 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
         summary = summarize(facts, stats=stats, layout=config.layout, bag=bag)
         summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
         summary["enable_response"] = driver.enable_message
+        summary["realtime"] = realtime_record(driver.realtime, not_applied)
         if save_path is not None:  # from the run's directory, where the states were kept as they came
             try:  # checked writable before the run: the disk may have filled since
                 logs.states.save(save_path)

@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 from colpitts_graph.interrupt import EXIT_WITH_PARENT_ENV
+from colpitts_graph.realtime import LOCK_MEMORY_ENV, pin, set_fifo
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,8 @@ class NodeSpec:
     args: tuple[str, ...] = ()
     fifo_priority: int = 0  # > 0: run under SCHED_FIFO at this priority (real-time runs on a busy machine)
     nodes: tuple[str, ...] = ()
+    cpus: frozenset[int] = frozenset()  # the CPUs it may run on (colpitts_graph.realtime); empty: any
+    lock_memory: bool = False  # it locks its memory in RAM (mlockall) as it starts
 
     @property
     def label(self) -> str:
@@ -45,19 +48,29 @@ class NodeProcess:
     def __init__(self, spec: NodeSpec) -> None:
         self.spec = spec
         self.last_error: str | None = None  # the last line the process logged at ERROR level (or "error:")
+        # If the launcher is killed, its nodes go too; unbuffered, so that a line is relayed when it is written.
+        env = {**os.environ, EXIT_WITH_PARENT_ENV: "1", "PYTHONUNBUFFERED": "1"}
+        if spec.lock_memory:
+            env[LOCK_MEMORY_ENV] = "1"
         self.popen = subprocess.Popen(
             [sys.executable, "-m", spec.module, *spec.args],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-            # If the launcher is killed, its nodes go too; unbuffered, so that a line is relayed when it is written.
-            env={**os.environ, EXIT_WITH_PARENT_ENV: "1", "PYTHONUNBUFFERED": "1"},
+            env=env,
         )
+        # Set at once, while the child is still starting Python: the DDS threads it creates later inherit both.
+        # Refused (no right, a CPU not there), the run goes on, and ``refused`` says why.
+        self.refused = [
+            why
+            for why in (
+                set_fifo(self.popen.pid, spec.fifo_priority) if spec.fifo_priority > 0 else None,
+                pin(self.popen.pid, spec.cpus) if spec.cpus else None,
+            )
+            if why is not None
+        ]
         self._relay = threading.Thread(target=self._relay_output, name=f"output of {spec.name}", daemon=True)
         self._relay.start()
-        if spec.fifo_priority > 0:
-            # Set at once, while the child is still starting Python: the DDS threads it creates later inherit it.
-            os.sched_setscheduler(self.popen.pid, os.SCHED_FIFO, os.sched_param(spec.fifo_priority))
 
     def _relay_output(self) -> None:
         """Copy the process's output to the launcher's stderr, remembering its last error line."""

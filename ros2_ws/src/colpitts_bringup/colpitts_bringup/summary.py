@@ -20,6 +20,7 @@ from numpy.lib.format import open_memmap
 
 from colpitts_bringup.latency import LatencyHistogram
 from colpitts_core.run_record import RunFacts
+from colpitts_graph.realtime import Observed
 
 
 class StreamingTiming:
@@ -127,6 +128,11 @@ def _number(value: object, fmt: str) -> str:
     return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, fmt)
 
 
+def describe_setup(setup: dict) -> str:
+    """A process's ``realtime`` entry in words: ``SCHED_FIFO 20, memory locked (148 MiB), CPU 1``."""
+    return Observed(setup["fifo_priority"], tuple(setup["cpus"]), setup["locked_kib"]).describe()
+
+
 def format_text(summary: dict) -> str:
     """The summary as a few human-readable lines."""
     lines = [
@@ -144,6 +150,9 @@ def format_text(summary: dict) -> str:
         f"p99 {_number(summary['latency_ms_p99'], '.3f')}, max {_number(summary['latency_ms_max'], '.3f')}",
         f"bag                {summary['bag'] or '-'}",
     ]
+    realtime = summary.get("realtime", {"processes": {}, "not_applied": []})
+    lines += [f"real-time setup    {label}: {describe_setup(setup)}" for label, setup in realtime["processes"].items()]
+    lines += [f"not applied        {why}" for why in realtime["not_applied"]]
     lines += [
         f"gains from step {g['step']:<8} k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, k3 = {g['k3']:.6g}"
         for g in summary["gains"]

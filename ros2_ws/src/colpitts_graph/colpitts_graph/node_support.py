@@ -36,6 +36,7 @@ from std_msgs.msg import Header
 from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.identity import PublisherIdentity
+from colpitts_graph.realtime import lock_memory_if_asked
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RUN_PARAMETERS_QOS, RUN_PARAMETERS_TOPIC, absolute_name
 
@@ -271,6 +272,10 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
         others = [other.get_name() for other in nodes if other is not node]
         node.get_logger().info(f"ready, in one process with {', '.join(others)}" if others else "ready")
     spinner = Spinner(nodes)
+    # Asked by the launcher in real time: every page the nodes have and will have stays in RAM (no page faults
+    # mid-run); refused (no right), the run goes on and the summary says so.
+    if (refused := lock_memory_if_asked()) is not None:
+        nodes[0].get_logger().warning(refused)
     # Everything made so far (the imports, rclpy, the nodes: ~70,000 objects) lives as long as the process;
     # frozen, it is no longer traversed by the collector, whose full passes took 15-17 ms in the middle of a
     # run (and each young pass over 1 ms): as many late steps at 1 kHz.

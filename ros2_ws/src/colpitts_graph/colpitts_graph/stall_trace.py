@@ -21,6 +21,7 @@ A turn costs ~30 us more with the trace on; nothing without it.
 from __future__ import annotations
 
 import gc
+import itertools
 import os
 import resource
 import sys
@@ -85,7 +86,7 @@ class StallTrace:
         """One turn: ``marks`` = perf_counter at its start, after the wait, the takes, the paced publish, the
         timers, and its end; ``wake_late_s``: past the wait's own deadline (0 when a message woke it)."""
         counters = self._counters()
-        phases = [b - a for a, b in zip(marks, marks[1:], strict=False)]
+        phases = [b - a for a, b in itertools.pairwise(marks)]
         work = marks[-1] - marks[1]
         if wake_late_s >= STALL_S or work >= STALL_S:
             runq, nivcsw, nvcsw, minflt, majflt = (now - last for now, last in zip(counters, self._last, strict=True))
