@@ -19,6 +19,14 @@ contains one of the substrings.
 With ``COLPITTS_BASELINE=DIR`` (a checkout of an earlier commit, built), the
 same runs of that tree's launcher are measured in the same session, as rows
 marked "baseline" (its one layout is one process per node).
+
+The real-time rows marked in ``REFERENCED`` are each followed at once by the same
+run of a pinned reference commit (``REFERENCE_COMMIT``, or
+``COLPITTS_REFERENCE_COMMIT``; "" skips them): its sources, checked out with
+``git worktree add --detach`` in a temporary directory, put first on PYTHONPATH
+over this tree's build (the message package is the same), so that the machine's
+load of the moment weighs on both alike. Compare a row with the "ref" row below
+it, not with another session's.
 """
 
 from __future__ import annotations
@@ -29,8 +37,16 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from tempfile import TemporaryDirectory
+
+ROOT = Path(__file__).resolve().parent.parent
+# main before the real-time setup (SCHED_FIFO by default, the recorder below the ring) and the stall trace.
+REFERENCE_COMMIT = "5560117"
+# Each followed by the same run of the reference commit.
+REFERENCED = ("composed, 1 kHz, 70 s, --record", "composed, 1 kHz, 20 s, --foxglove")
 
 AFAP = ["--duration", "20", "--rtf", "0", "--enable-at", "5"]
 REAL_TIME_70 = ["--duration", "70", "--rtf", "1", "--enable-at", "20"]
@@ -41,7 +57,7 @@ RUNS = [
     ("separate, as fast as possible", ["--layout", "separate", *AFAP], "-"),
     ("baseline, as fast as possible", AFAP, "-"),
     ("composed, 1 kHz, 70 s", ["--layout", "composed", *REAL_TIME_70], "<= 0.1 % late, wall <= 75 s"),
-    ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 0.5 % late"),
+    ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 7 late, <= 10 ms"),
     ("separate, 1 kHz, 20 s", ["--layout", "separate", *REAL_TIME_20], "better than baseline"),
     ("baseline, 1 kHz, 20 s", REAL_TIME_20, "-"),
     # A transport delay of 2 steps lets the ring pipeline (the slave needs U_k = law(M_{k-2}, S_{k-2})).
@@ -67,17 +83,44 @@ def _baseline_command() -> list[str] | None:
     return ["env", "-i", *env, str(Path(root) / "env.sh"), "python", "-m", "colpitts_bringup"]
 
 
-def launch(name: str, args: list[str], bag_dir: Path) -> dict | None:
+@contextmanager
+def reference_tree(commit: str) -> Iterator[Path | None]:
+    """The sources of ``commit`` in a temporary git worktree (removed afterwards); None if ``commit`` is ""."""
+    if not commit:
+        yield None
+        return
+    with TemporaryDirectory(prefix="bench_reference_") as tmp:
+        tree = Path(tmp) / "tree"
+        git = ["git", "-C", str(ROOT)]
+        subprocess.run([*git, "worktree", "add", "--detach", "--quiet", str(tree), commit], check=True)
+        try:
+            yield tree
+        finally:
+            subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=False)
+
+
+def _reference_env(tree: Path) -> dict[str, str]:
+    """This environment with the reference tree's package sources first on PYTHONPATH."""
+    packages = [str(setup.parent) for setup in sorted((tree / "ros2_ws" / "src").glob("*/setup.py"))]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([*packages, os.environ.get("PYTHONPATH", "")])}
+
+
+def launch(name: str, args: list[str], bag_dir: Path, *, reference: Path | None = None) -> dict | None:
+    env = None
     if name.startswith("baseline"):
         command = _baseline_command()
         if command is None:
             return None
     else:
         command = [sys.executable, "-m", "colpitts_bringup"]
+        if reference is not None:
+            env = _reference_env(reference)
     if args and args[-1] == "--record":
         args = [*args, str(bag_dir / name.replace(" ", "_").replace(",", ""))]
     started = time.perf_counter()
-    result = subprocess.run([*command, *args, "--json"], capture_output=True, text=True, timeout=900, check=False)
+    result = subprocess.run(
+        [*command, *args, "--json"], capture_output=True, text=True, timeout=900, check=False, env=env
+    )
     if result.returncode != 0:
         raise RuntimeError(f"{name}: launcher failed ({result.returncode}): {result.stderr[-2000:]}")
     summary = json.loads(result.stdout)
@@ -114,27 +157,37 @@ def main() -> None:
         f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7} {'jitter max/p99 ms':>17}  target"
     )
     chosen = sys.argv[1:]
-    with TemporaryDirectory(prefix="bench_graph_") as tmp:
+    commit = os.environ.get("COLPITTS_REFERENCE_COMMIT", REFERENCE_COMMIT)
+    with TemporaryDirectory(prefix="bench_graph_") as tmp, reference_tree(commit) as reference:
         for name, args, target in RUNS:
             if chosen and not any(part in name for part in chosen):
                 continue
-            jitter = "-"
-            if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
-                jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
-            s = launch(name, args, Path(tmp))
-            if s is None:
-                print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
-                continue
-            late = s["overruns"]
-            share = None if late is None else 100.0 * late / s["steps"]
-            caught_up = s.get("caught_up")
-            print(
-                f"{name:<34} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(late, 'd'):>6} {_cell(share, '.3f'):>7} "
-                f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
-                f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
-                f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
-                f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}"
-            )
+            rows = [(name, args, target, None)]
+            if reference is not None and name in REFERENCED:
+                rows.append((f"ref {commit}, {name.removeprefix('composed, ')}", args, "-", reference))
+            for row_name, row_args, row_target, tree in rows:
+                _measure_row(row_name, row_args, row_target, Path(tmp), reference=tree)
+
+
+def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, reference: Path | None) -> None:
+    """One row: the machine's wake-up jitter just before a real-time run, then the run's figures."""
+    jitter = "-"
+    if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
+        jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
+    s = launch(name, args, bag_dir, reference=reference)
+    if s is None:
+        print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
+        return
+    late = s["overruns"]
+    share = None if late is None else 100.0 * late / s["steps"]
+    caught_up = s.get("caught_up")
+    print(
+        f"{name:<34} {_cell(s['achieved_rate_hz'], '.0f'):>8} {_cell(late, 'd'):>6} {_cell(share, '.3f'):>7} "
+        f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
+        f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
+        f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
+        f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}"
+    )
 
 
 if __name__ == "__main__":
