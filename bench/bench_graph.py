@@ -174,7 +174,15 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
     jitter = "-"
     if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
         jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
-    s = launch(name, args, bag_dir, reference=reference)
+    try:
+        s = launch(name, args, bag_dir, reference=reference)
+    except RuntimeError as failure:
+        if reference is None:
+            raise
+        # The reference may fail where this tree does not (its recorder lost messages at load 18): a row that says so.
+        last = [line for line in str(failure).splitlines() if "error" in line][-1:]
+        print(f"{name:<34} failed: {last[0] if last else failure}  (machine jitter {jitter} ms)")
+        return
     if s is None:
         print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
         return
