@@ -26,6 +26,10 @@ a sweep could find nothing the wait did not report, and it is skipped.
 A node with ``next_deadline()`` (a ``time.perf_counter()`` value or None) and
 ``on_deadline()`` methods is woken at those times (the master's pacing).
 
+With ``COLPITTS_STALL_TRACE=DIR`` in the environment each slow turn of the loop
+is time-stamped, phase by phase (``colpitts_graph.stall_trace``); off, it costs
+one ``is None`` test per phase.
+
 Limits: the nodes' entities must all exist when the ``Spinner`` is made;
 guard conditions and QoS event handlers are not waited on, and executor tasks
 (e.g. a future's done-callbacks) run only when the fallback executor runs, so
