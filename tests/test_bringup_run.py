@@ -21,11 +21,13 @@ import pytest
 from node_processes import PRIVATE_DOMAIN, alive, long_run, start_long_run, wait_until_it_catches
 
 from colpitts_bringup import launcher
+from colpitts_bringup.config import DEFAULT_PRIORITY
 from colpitts_core import cli_support
 from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
 from colpitts_core.scenario import Scenario
 from colpitts_core.simulate import simulate
+from colpitts_graph.realtime import fifo_below
 
 pytestmark = pytest.mark.ros
 
@@ -217,6 +219,12 @@ def test_a_busy_machine_does_not_end_a_healthy_real_time_run(tmp_path):
             hog.kill()
             hog.wait()
     assert summary["steps"] == 1000 and summary["enable_step"] == 100
+    # The summary states the real-time setup the kernel reports: the ring under SCHED_FIFO by default, or why not.
+    realtime = summary["realtime"]
+    (ring,) = (setup for label, setup in realtime["processes"].items() if label.startswith("container"))
+    refused = [why for why in realtime["not_applied"] if "SCHED_FIFO" in why]
+    assert ring["fifo_priority"] == DEFAULT_PRIORITY or refused
+    assert realtime["processes"]["launcher"]["fifo_priority"] == fifo_below(DEFAULT_PRIORITY, 1) or refused
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
