@@ -17,7 +17,7 @@ import pytest
 from colpitts_bringup import launcher, run_dir
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.run_dir import RUN_DIR_PREFIX, RunDirectoryError, remove_stale_run_dirs, run_directory
-from colpitts_core import cli_support
+from colpitts_core import cli_support, scratch
 
 UNWRITABLE = "/sys"  # a directory that exists and takes no new file, even for root
 
@@ -102,7 +102,7 @@ def test_the_directories_of_dead_launchers_are_removed_at_the_next_start(tmp_pat
 
 
 def test_a_run_directory_on_a_full_disk_is_one_line_naming_it_and_its_free_space(tmp_path, monkeypatch):
-    monkeypatch.setattr(run_dir, "free_bytes", lambda path: 4096)
+    monkeypatch.setattr(scratch, "free_bytes", lambda path: 4096)
     with pytest.raises(RunDirectoryError) as refused, run_directory(n_steps=70_000, parent=tmp_path):
         pass
     message = f"{tmp_path}: too little space (4.0 KiB free on its disk): the run's logs need "
@@ -119,8 +119,8 @@ def test_no_space_while_the_directory_is_used_is_one_line_naming_it(tmp_path):
 
 def test_the_launcher_on_a_full_temporary_disk_is_exit_1_in_one_line_and_json(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TMPDIR", str(tmp_path))
-    monkeypatch.setattr(run_dir.tempfile, "tempdir", None)  # gettempdir() reads TMPDIR again
-    monkeypatch.setattr(run_dir, "free_bytes", lambda path: 4096)
+    monkeypatch.setattr(scratch.tempfile, "tempdir", None)  # gettempdir() reads TMPDIR again
+    monkeypatch.setattr(scratch, "free_bytes", lambda path: 4096)
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         status, out, err = _launch(["--duration", "1", "--enable-at", "0", "--json"], capsys)
@@ -138,6 +138,7 @@ def test_the_launcher_on_a_full_temporary_disk_is_exit_1_in_one_line_and_json(tm
 def test_a_node_that_died_on_a_full_log_disk_is_said_to_have(tmp_path, monkeypatch):
     assert run_dir.full_disk_note(tmp_path) == ""  # this disk has room
     monkeypatch.setattr(run_dir, "free_bytes", lambda path: 0)
+    monkeypatch.setattr(scratch, "free_bytes", lambda path: 0)
     note = run_dir.full_disk_note(tmp_path)
     assert note == f"; the run's logs are on a full disk: {tmp_path}: too little space (0.0 KiB free on its disk)"
 

@@ -1,73 +1,35 @@
-"""The run's temporary directory (the nodes' publish logs, the parameter files): made only where the run's logs
-fit, named by the launcher's PID so that a later start removes it if that launcher was killed, and a full disk
-named in one line.
+"""The run's temporary directory (the parameter files, the ``--save-states`` arrays): made only where the run's
+logs fit (its nodes on this host keep theirs in their own temporary directories, on the same disk), named by the
+launcher's PID so that a later start removes it if that launcher was killed, and a full disk named in one line.
 """
 
 from __future__ import annotations
 
 import errno
-import os
-import re
 import shutil
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from colpitts_bringup.run_logs import LOG_RECORDS
 from colpitts_core.cli_support import free_bytes
-from colpitts_graph.publish_log import BLOCK_RECORDS, SEGMENT_RECORDS
+from colpitts_core.scratch import ScratchDirectoryError, disk_message, make_scratch_dir, remove_stale_dirs
+from colpitts_graph.publish_log import log_bytes as publish_log_bytes
 
 RUN_DIR_PREFIX = "colpitts_run_"
-_RUN_DIR_NAME = re.compile(rf"{RUN_DIR_PREFIX}(\d+)_")
 MARGIN_BYTES = 1 << 20  # the parameter files, a block per log written ahead, the filesystem's own
-
-
-class RunDirectoryError(Exception):
-    """The run's temporary directory cannot hold the run (a full disk); the message names it and its free space."""
-
-
-def disk_message(path: Path, error: OSError | None = None) -> str:
-    """``<path>: No space left on device (4.0 KiB free on its disk)``: what went wrong there, and the free space."""
-    try:
-        free = f"{free_bytes(path) / 1024:.1f} KiB free on its disk"
-    except OSError:
-        free = "its disk unreadable"
-    return f"{path}: {error.strerror if error is not None else 'too little space'} ({free})"
+RunDirectoryError = ScratchDirectoryError
 
 
 def log_bytes(n_steps: int) -> int:
-    """The most the nodes' publish logs of a run of ``n_steps`` steps take on disk at once: a record per message
-    and node, but no more than two segments and a block of each, which the launcher consumes as they grow."""
-    records = min(n_steps + 1, 2 * SEGMENT_RECORDS + BLOCK_RECORDS)
-    return records * sum(record.itemsize for record in LOG_RECORDS.values())
-
-
-def _launcher_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's live process
-        return True
-    return True
+    """The most the publish logs of a run of ``n_steps`` steps take on this host's disk at once when all its
+    nodes run here (``colpitts_graph.publish_log.log_bytes`` of each)."""
+    return sum(publish_log_bytes(record, n_steps=n_steps) for record in LOG_RECORDS.values())
 
 
 def remove_stale_run_dirs(parent: Path) -> list[Path]:
-    """Remove the run directories in ``parent`` whose launcher (the PID in the name) is dead, e.g. killed with
-    SIGKILL, which leaves its directory behind; the ones removed. Another user's, or one that cannot be removed,
-    is left."""
-    removed = []
-    for path in parent.glob(f"{RUN_DIR_PREFIX}*"):
-        match = _RUN_DIR_NAME.match(path.name)
-        try:  # another launcher may be removing it at the same moment
-            ours = path.is_dir() and path.stat().st_uid == os.getuid()
-        except OSError:
-            continue
-        if match is not None and ours and not _launcher_alive(int(match.group(1))):
-            shutil.rmtree(path, ignore_errors=True)
-            removed.append(path)
-    return removed
+    """Remove the run directories in ``parent`` whose launcher (the PID in the name) is dead; the ones removed."""
+    return remove_stale_dirs(parent, RUN_DIR_PREFIX)
 
 
 @contextmanager
@@ -75,15 +37,8 @@ def run_directory(*, n_steps: int, parent: Path | None = None) -> Iterator[Path]
     """A new directory for a run of ``n_steps`` steps in ``parent`` (the temporary directory), removed after;
     RunDirectoryError if the run's logs would not fit there, if it cannot be made, or on a full disk while it is in
     use."""
-    parent = Path(tempfile.gettempdir()) if parent is None else parent
-    remove_stale_run_dirs(parent)
     needed = log_bytes(n_steps) + MARGIN_BYTES
-    try:
-        if free_bytes(parent) < needed:
-            raise RunDirectoryError(f"{disk_message(parent)}: the run's logs need {needed / 1024:.0f} KiB")
-        path = Path(tempfile.mkdtemp(prefix=f"{RUN_DIR_PREFIX}{os.getpid()}_", dir=parent))
-    except OSError as error:
-        raise RunDirectoryError(disk_message(parent, error)) from None
+    path = make_scratch_dir(RUN_DIR_PREFIX, needed_bytes=needed, what="the run's logs", parent=parent)
     try:
         yield path
     except OSError as error:
