@@ -7,7 +7,7 @@ WS := $(ROOT)/ros2_ws
 RUN := COLPITTS_SKIP_SETUP=1 $(ROOT)/env.sh
 VENV_STAMP := $(VENV)/.installed
 BUILD_STAMP := $(WS)/install/.built
-PACKAGE_FILES := $(shell find $(WS)/src \( -name package.xml -o -name CMakeLists.txt -o -name '*.msg' \
+PACKAGE_FILES := $(shell find $(WS)/src \( -name package.xml -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' \
                    -o -name '*.cmake' -o -name setup.py -o -name setup.cfg \) -not -path '*/.*')
 
 .PHONY: setup build test demo bench lint clean

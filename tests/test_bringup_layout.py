@@ -13,10 +13,10 @@ import yaml
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.node_arguments import NODE_PACKAGES, node_parameters, node_specs, write_parameter_files
 from colpitts_bringup.orchestration import graph_already_there
-from colpitts_bringup.run_logs import IncompleteLogError, RunLogs, log_path
+from colpitts_bringup.run_logs import IncompleteLogError, RunLogs
 from colpitts_bringup.summary import summarize
 from colpitts_graph.container import ComponentError, load_node_class, main
-from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD, segment_path
+from colpitts_graph.publish_log import CONTROL_RECORD, MASTER_RECORD, STATE_RECORD, SegmentSource, segment_path
 from colpitts_graph.topics import RECORDER_NODE
 
 RING = ("colpitts_master", "colpitts_slave", "backstepping_controller")
@@ -41,17 +41,17 @@ def test_composed_is_one_container_of_the_three_node_classes_and_separate_one_pr
 
 def test_node_parameters_are_keyed_by_node_and_switch_on_at_the_exact_step(tmp_path):
     config = RunConfig(duration=3.0, rate_hz=100.0, enable_at=1.5, rtf=0.0, slave_x0=(1.0, 2.0, 3.0))
-    document = node_parameters(config, log_dir=tmp_path)
+    document = node_parameters(config)
     master = document["/colpitts_master"]["ros__parameters"]
     slave = document["/colpitts_slave"]["ros__parameters"]
     controller = document["/backstepping_controller"]["ros__parameters"]
     assert controller["enable_step"] == 150 and master["steps"] == 300 and master["rtf"] == 0.0
     assert slave["initial_state"] == [1.0, 2.0, 3.0] and "initial_state" not in master
-    assert {p["publish_log"] for p in (master, slave, controller)} == {str(log_path(tmp_path, n)) for n in RING}
-    assert all(p["publish_log_consumed"] for p in (master, slave, controller))  # the launcher reads as they grow
+    # Each node keeps its log on its own host (the file may go to another): the launcher pulls it over a service.
+    assert not any("publish_log" in p for p in (master, slave, controller))
     # Matches each publisher waits for: the ring's own subscribers, and the recorder when recording.
     assert (master["min_subscribers"], slave["min_subscribers"], controller["min_subscribers"]) == (1, 2, 1)
-    recording = node_parameters(RunConfig(record_dir=str(tmp_path / "bag")), log_dir=tmp_path)
+    recording = node_parameters(RunConfig(record_dir=str(tmp_path / "bag")))
     assert recording["/colpitts_slave"]["ros__parameters"]["min_subscribers"] == 3
 
 
@@ -81,20 +81,29 @@ def _write(path: Path, dtype: np.dtype, rows: list[tuple]) -> None:
         file.write(np.array(rows, dtype=dtype).tobytes())
 
 
-def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset(), delay: int = 0) -> None:
-    """Logs of an n-step run at 1 kHz from t0 = 100 s: step k due at 100 + (k + 1) ms, late if k in ``late``;
-    U_k computed from the states of step k - ``delay``, the law's from step 2 on."""
+def _logs(tmp_path: Path, n: int, *, late: set[int] = frozenset(), delay: int = 0, of: int | None = None) -> None:
+    """Logs of an n-step run at 1 kHz from t0 = 100 s on the master's clock: step k due at 100 + (k + 1) ms,
+    finished (S_{k+1} at the master) 0.3 ms after that if k in ``late``, else 0.3 ms before; the slave's and the
+    controller's on clocks of their own. U_k computed from the states of step k - ``delay``, the law's from step 2
+    on."""
     t0, h = 100.0, 1e-3
-    master = [(t0 + k * h, t0 + (k + 1) * h, k, k, 0.0, 0.0) for k in range(n + 1)]
-    slave = [(t0 + k * h + (3e-4 if k - 1 in late else -3e-4), np.nan, k, 0.0, 0.0, 0.0) for k in range(n + 1)]
-    control = [(t0 + k * h, k, k - delay if k >= delay else -1, 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
-    _write(log_path(tmp_path, "colpitts_master"), STATE_RECORD, master)
-    _write(log_path(tmp_path, "colpitts_slave"), STATE_RECORD, slave)
-    _write(log_path(tmp_path, "backstepping_controller"), CONTROL_RECORD, control)
+    finished = [t0 + (k + 1) * h + (3e-4 if k in late else -3e-4) if k < (of or n) else np.nan for k in range(n + 1)]
+    master = [(t0 + k * h, t0 + (k + 1) * h, finished[k], k, k, 0.0, 0.0) for k in range(n + 1)]
+    slave = [(5e4 + k * h, np.nan, k, 0.0, 0.0, 0.0) for k in range(n + 1)]
+    control = [(-3.0 + k * h, k, k - delay if k >= delay else -1, 0.5 * k, k >= 2, 0.1, 0.0, 2.0) for k in range(n)]
+    _write(tmp_path / "colpitts_master", MASTER_RECORD, master)
+    _write(tmp_path / "colpitts_slave", STATE_RECORD, slave)
+    _write(tmp_path / "backstepping_controller", CONTROL_RECORD, control)
+
+
+def _run_logs(tmp_path: Path, *, n_steps: int, delay: int = 0) -> RunLogs:
+    """The consumer of the logs ``_logs`` writes in ``tmp_path``."""
+    sources = {node: SegmentSource(tmp_path / node) for node in RING}
+    return RunLogs(sources, n_steps=n_steps, dt=1e-3, delay_steps=delay, rtf=1.0)
 
 
 def _read(tmp_path: Path, *, n_steps: int, delay: int = 0) -> tuple:
-    logs = RunLogs.in_directory(tmp_path, n_steps=n_steps, dt=1e-3, delay_steps=delay, rtf=1.0)
+    logs = _run_logs(tmp_path, n_steps=n_steps, delay=delay)
     logs.consume()
     return logs.finish()
 
@@ -117,17 +126,17 @@ def test_a_delayed_run_switches_on_at_the_step_whose_states_gave_the_first_enabl
 
 def test_run_logs_refuse_a_log_with_a_missing_step_or_another_delay(tmp_path):
     _logs(tmp_path, 6)
-    with pytest.raises(IncompleteLogError, match="node colpitts_master logged 7 of the run's 8 messages"):
-        _read(tmp_path, n_steps=7)
+    with pytest.raises(IncompleteLogError, match="node colpitts_master logged step 6 unfinished: S_7 never reached it"):
+        _read(tmp_path, n_steps=7)  # M_6, the last step of 6, is not followed by an S_7
     with pytest.raises(IncompleteLogError, match="logged input 0 as computed from step 0; the run's delay is 1 steps"):
         _read(tmp_path, n_steps=6, delay=1)
 
 
 def test_run_logs_count_late_steps_from_only_what_was_appended(tmp_path):
-    logs = RunLogs.in_directory(tmp_path, n_steps=8, dt=1e-3, delay_steps=0, rtf=1.0)
+    logs = _run_logs(tmp_path, n_steps=8)
     logs.consume()
     assert logs.late == 0  # no logs yet
-    _logs(tmp_path, 4, late={0, 3})
+    _logs(tmp_path, 4, late={0, 3}, of=8)
     logs.consume()
     assert logs.late == 2
     logs.consume()

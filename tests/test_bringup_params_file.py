@@ -97,9 +97,7 @@ def test_every_parameter_the_launcher_writes_is_one_it_owns(tmp_path):
         conditions=Conditions(delay_steps=1, noise_std=0.1, slave_params=PAPER_PARAMS),
         record_dir=str(tmp_path / "bag"),
     )
-    written = {
-        name for section in node_parameters(config, log_dir=tmp_path).values() for name in section["ros__parameters"]
-    }
+    written = {name for section in node_parameters(config).values() for name in section["ros__parameters"]}
     assert written <= set(LAUNCHER_OPTIONS)
 
 

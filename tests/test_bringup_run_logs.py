@@ -1,44 +1,52 @@
-"""The publish logs consumed as they grow, in this process: the nodes' writers (``PublishLog``) and the launcher's
-consumer (``RunLogs``): bounded disk for a run of any length, a writer that waits for a lagging reader, and a
-summary equal to the one of the whole logs, whatever the chunks the bytes come in."""
+"""The publish logs consumed as they grow, in this process: the nodes' writers (``PublishLog``), their
+``~/publish_log`` services and the launcher's consumer (``RunLogs`` over ``LogTransfer``s, real DDS): bounded disk
+for a run of any length, a transfer cut short or corrupted a failure, and a summary equal to the one of the whole
+logs, whatever the chunks the bytes come in, its timing from the master's clock alone."""
 
 from __future__ import annotations
 
-import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from in_process import spin_until
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from colpitts_bringup.run_logs import RunLogs, log_path
+from colpitts_bringup.log_transfer import LogTransfer
+from colpitts_bringup.run_logs import LOG_RECORDS, IncompleteLogError, RunLogs, expected_records
 from colpitts_bringup.summary import StatesFile
 from colpitts_core.run_record import RunRecord, enable_timeline, gains_timeline, tss_after_enable
 from colpitts_graph import publish_log
+from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
+from colpitts_msgs.srv import PublishLogChunk
 
 RING = (MASTER_NODE, SLAVE_NODE, CONTROLLER_NODE)
 DT, DELAY = 1e-3, 2
+SLAVE_CLOCK = -7.5e5  # where the slave's host's monotonic clock stands when the master's reads 0
 
 
 def _run(n: int, *, seed: int) -> dict[str, np.ndarray]:
     """The three logs' records of a run of n steps at 1 kHz real time, as the nodes would write them: the
-    controller on from step 300 with a delay of 2 steps, k3 changed at step 900, a few late steps."""
+    controller on from step 300 with a delay of 2 steps, k3 changed at step 900, a few late steps; the slave on
+    another host (its publish times on a clock of its own)."""
     rng = np.random.default_rng(seed)
     k = np.arange(n + 1)
     t0 = 1000.0
-    master = np.zeros(n + 1, publish_log.STATE_RECORD)
+    master = np.zeros(n + 1, publish_log.MASTER_RECORD)
     master["published"], master["deadline"], master["step"] = t0 + (k - 10) * DT, t0 + (k + 1) * DT, k
+    # S_{k+1} arrived at the master: 0.4 ms before the deadline, or late now and then; none after M_N.
+    arrived = t0 + (k + 1) * DT - 4e-4 + (rng.random(n + 1) < 0.01) * rng.exponential(2e-3, n + 1)
+    master["finished"] = np.where(k < n, arrived, np.nan)
     slave = np.zeros(n + 1, publish_log.STATE_RECORD)
-    slave["published"] = t0 + k * DT - 4e-4 + (rng.random(n + 1) < 0.01) * rng.exponential(2e-3, n + 1)
+    slave["published"] = SLAVE_CLOCK + t0 + k * DT + rng.normal(scale=1e-3, size=n + 1)
     slave["deadline"], slave["step"] = np.nan, k
     for name in ("x", "y", "z"):
         master[name] = rng.normal(size=n + 1)
         slave[name] = master[name] + rng.normal(size=n + 1) * np.exp(-k / 500)
     control = np.zeros(n, publish_log.CONTROL_RECORD)
-    control["published"], control["step"] = t0 + k[:-1] * DT, k[:-1]
+    control["published"], control["step"] = SLAVE_CLOCK + t0 + k[:-1] * DT, k[:-1]
     control["measured"] = np.where(k[:-1] >= DELAY, k[:-1] - DELAY, -1)
     control["enabled"] = k[:-1] >= 300 + DELAY
     control["u"] = rng.normal(size=n) * control["enabled"]
@@ -47,7 +55,8 @@ def _run(n: int, *, seed: int) -> dict[str, np.ndarray]:
 
 
 def _whole(run: dict[str, np.ndarray]) -> tuple[RunRecord, np.ndarray, np.ndarray, np.ndarray]:
-    """The run's record and its steps' release, deadline and finish times, from the whole logs."""
+    """The run's record and its steps' release, deadline and finish times (the master's clock), from the whole
+    logs."""
     master, slave, control = (run[node] for node in RING)
     record = RunRecord(
         dt=DT,
@@ -58,7 +67,7 @@ def _whole(run: dict[str, np.ndarray]) -> tuple[RunRecord, np.ndarray, np.ndarra
         enabled=control["enabled"],
         gains=np.stack([control[g] for g in ("k1", "k2", "k3")], axis=1),
     )
-    return record, master["published"][:-1], master["deadline"][:-1], slave["published"][1:]
+    return record, master["published"][:-1], master["deadline"][:-1], master["finished"][:-1]
 
 
 def _check_against_the_whole_logs(logs: RunLogs, run: dict[str, np.ndarray]) -> None:
@@ -90,6 +99,9 @@ class _Trickle:
     def wants_reading(self) -> bool:
         return self.sent < len(self.data)
 
+    def problem(self) -> None:
+        return None
+
     def read(self) -> bytes:
         size = int(self.rng.choice([0, 1, 7, 48, 1000, 20_000]))
         chunk = self.data[self.sent : self.sent + size]
@@ -116,88 +128,142 @@ def test_the_streamed_summary_equals_the_whole_logs_whatever_the_chunks(seed, tm
     assert float(saved["dt"]) == DT
 
 
-def _writers(log_dir: Path, segment: int) -> tuple[list[Node], dict[str, publish_log.PublishLog]]:
-    """The three nodes' publish logs in ``log_dir``, ``segment`` records per file. They do not wait for their
-    reader (the launcher's nodes would): the bound must hold by the consumer alone, and a consumer that did not
-    delete fails the test instead of hanging it."""
-    nodes, writers = [], {}
-    for node_name, dtype in zip(RING, (publish_log.STATE_RECORD, publish_log.STATE_RECORD, publish_log.CONTROL_RECORD)):
-        overrides = [
-            Parameter("publish_log", value=str(log_path(log_dir, node_name))),
-            Parameter("publish_log_segment", value=segment),
-        ]
-        nodes.append(Node(f"{node_name}_log", parameter_overrides=overrides))
-        writers[node_name] = publish_log.PublishLog(nodes[-1], dtype)
-    return nodes, writers
+class _LogNode(Node):
+    """A ring node's publish log and its service, as ``RingNode`` makes them (in a directory of its own)."""
+
+    def __init__(self, name: str, segment: int) -> None:
+        super().__init__(f"{name}_log", parameter_overrides=[Parameter("publish_log_segment", value=segment)])
+        self.log = publish_log.PublishLog(self, LOG_RECORDS[name])
+        self.create_service(PublishLogChunk, "~/publish_log", self.log.serve)
+
+    def destroy_node(self) -> None:
+        self.log.close()
+        super().destroy_node()
 
 
-def _disk(log_dir: Path) -> int:
-    return sum(path.stat().st_size for path in log_dir.iterdir())
+def _served(n: int, segment: int) -> tuple[list[Node], dict[str, _LogNode], RunLogs, Spinner]:
+    """Three nodes' served logs of a run of ``n`` steps, and the launcher's node pulling them (``RunLogs``)."""
+    writers = {name: _LogNode(name, segment) for name in RING}
+    launcher = Node("launcher_log_test")
+    records = expected_records(n)
+    transfers = {name: LogTransfer(launcher, f"{name}_log", records=records[name]) for name in RING}
+    logs = RunLogs(transfers, n_steps=n, dt=DT, delay_steps=DELAY, rtf=1.0)
+    nodes = [*writers.values(), launcher]
+    return nodes, writers, logs, Spinner(nodes)
 
 
-def test_a_long_runs_logs_take_at_most_two_segments_of_disk_while_the_launcher_consumes_them(context, tmp_path):
+def _pull(logs: RunLogs, spinner: Spinner) -> None:
+    """The launcher's look of a second: a request to each node (``consume``), each answer taken at its next poll."""
+    logs.consume()
+    spin_until(spinner, lambda: all(t.wants_reading() for t in logs.sources.values()), poll_s=0.01)
+    logs.tick()
+
+
+def _collect(logs: RunLogs, spinner: Spinner) -> None:
+    """Pull until every log is whole or failed, as the launcher's driver does after the last step."""
+    for transfer in logs.sources.values():
+        transfer.finishing = True
+
+    def collected() -> bool:
+        logs.consume()
+        return all(t.whole or t.error is not None for t in logs.sources.values())
+
+    spin_until(spinner, collected, timeout_s=60.0, poll_s=0.01)
+
+
+def test_a_long_runs_logs_are_pulled_over_the_services_in_at_most_two_segments_of_disk(context):
     n, segment = 30_000, publish_log.BLOCK_RECORDS  # 30 segments of each log
     run = _run(n, seed=3)
-    nodes, writers = _writers(tmp_path, segment)
-    logs = RunLogs.in_directory(tmp_path, n_steps=n, dt=DT, delay_steps=DELAY, rtf=1.0)
-    # Two segments of each log, and one block more at shutdown.
-    bound = (2 * segment + publish_log.BLOCK_RECORDS) * (
-        2 * publish_log.STATE_RECORD.itemsize + publish_log.CONTROL_RECORD.itemsize
-    )
+    nodes, writers, logs, spinner = _served(n, segment)
+    directories = {name: writer.log.directory for name, writer in writers.items()}
+    bound = sum(publish_log.log_bytes(LOG_RECORDS[name]) * segment // publish_log.SEGMENT_RECORDS for name in RING)
+    bound += publish_log.BLOCK_RECORDS * sum(record.itemsize for record in LOG_RECORDS.values())
     largest, segments = 0, set()
     try:
-        for k in range(n + 1):  # in the ring's order: M_k, U_k, S_{k+1}; the launcher polls every 500 steps
-            writers[MASTER_NODE].append(*run[MASTER_NODE][k].tolist())
+        spin_until(spinner, lambda: all(t._client.service_is_ready() for t in logs.sources.values()))
+        for k in range(n + 1):  # in the ring's order: U_k, S_{k+1}, M_k (logged once S_{k+1} came)
             if k < n:
-                writers[CONTROLLER_NODE].append(*run[CONTROLLER_NODE][k].tolist())
-            writers[SLAVE_NODE].append(*run[SLAVE_NODE][k].tolist())
-            if k % 500 == 0:
-                largest = max(largest, _disk(tmp_path))
-                segments |= {path.name for path in tmp_path.iterdir()}
-                logs.tick()  # as the launcher's driver: it reads at once a log that has ended a segment
+                writers[CONTROLLER_NODE].log.append(*run[CONTROLLER_NODE][k].tolist())
+            writers[SLAVE_NODE].log.append(*run[SLAVE_NODE][k].tolist())
+            writers[MASTER_NODE].log.append(*run[MASTER_NODE][k].tolist())
+            if k % 500 == 0:  # the launcher's pull once a second (of 500 steps here)
+                largest = max(largest, sum(_disk(path) for path in directories.values()))
+                segments |= {(name, p.name) for name, path in directories.items() for p in path.iterdir()}
+                _pull(logs, spinner)
+        _collect(logs, spinner)
     finally:
-        for writer in writers.values():
-            writer.close()
+        spinner.close()
         for node in nodes:
             node.destroy_node()
-    largest = max(largest, _disk(tmp_path))
-    logs.consume()
     assert largest <= bound
-    assert len(segments) > 3 * 25  # the logs went through their segments, and the consumer deleted them
+    assert len(segments) > 3 * 25  # the logs went through their segments, and the nodes deleted those pulled
+    assert not any(path.exists() for path in directories.values())  # each node's own directory, gone with it
     _check_against_the_whole_logs(logs, run)
 
 
-def test_a_node_waits_for_a_lagging_reader_instead_of_a_third_segment(context, tmp_path):
-    overrides = [
-        Parameter("publish_log", value=str(tmp_path / "log.bin")),
-        Parameter("publish_log_segment", value=publish_log.BLOCK_RECORDS),
-        Parameter("publish_log_consumed", value=True),
-    ]
-    node = Node("lagging_reader_log", parameter_overrides=overrides)
-    writer = publish_log.PublishLog(node, publish_log.STATE_RECORD)
-    n = 5 * publish_log.BLOCK_RECORDS
+def _disk(log_dir) -> int:
+    return sum(path.stat().st_size for path in log_dir.iterdir())
 
-    def write() -> None:
-        for k in range(n):
-            writer.append(0.0, 0.0, k, float(k), 0.0, 0.0)
-        writer.close()
 
-    thread = threading.Thread(target=write)
-    thread.start()
+def _half_served(n: int) -> tuple[list[Node], dict[str, _LogNode], RunLogs, Spinner]:
+    """The logs of an n-step run served whole, the launcher's transfers ready."""
+    run = _run(n, seed=4)
+    nodes, writers, logs, spinner = _served(n, publish_log.BLOCK_RECORDS)
+    for name, writer in writers.items():
+        for record in run[name]:
+            writer.log.append(*record.tolist())
+    spin_until(spinner, lambda: all(t._client.service_is_ready() for t in logs.sources.values()))
+    return nodes, writers, logs, spinner
+
+
+def test_a_transfer_of_a_corrupted_log_is_a_failed_run_not_another_one(context):
+    nodes, writers, logs, spinner = _half_served(3000)
     try:
-        full = 2 * publish_log.BLOCK_RECORDS * publish_log.STATE_RECORD.itemsize
-        while _disk(tmp_path) < full and thread.is_alive():  # until the writer has filled two segments
-            time.sleep(0.01)
-        time.sleep(0.2)  # room to begin a third, had it not waited
-        assert thread.is_alive() and sorted(p.name for p in tmp_path.iterdir()) == ["log.bin.0", "log.bin.1"]
-        reader = publish_log.RecordReader(publish_log.SegmentSource(tmp_path / "log.bin"), publish_log.STATE_RECORD)
-        steps = []
-        while thread.is_alive() or not steps or steps[-1] < n - 1:
-            steps += reader.read()["step"].tolist()
-            assert len(list(tmp_path.iterdir())) <= 2
-            time.sleep(0.01)
-        assert steps == list(range(n))
-        assert not publish_log.segment_path(tmp_path / "log.bin", 3).exists()  # read and deleted: only the last is left
+        writers[SLAVE_NODE].log.flush()
+        first = publish_log.segment_path(writers[SLAVE_NODE].log.directory / "publish_log.bin", 0)
+        with first.open("r+b") as file:  # a byte of S_3's x changed on the way
+            file.seek(3 * publish_log.STATE_RECORD.itemsize + 24)
+            file.write(b"\x7f")
+        _collect(logs, spinner)
     finally:
-        thread.join(timeout=60)
-        node.destroy_node()
+        spinner.close()
+        for node in nodes:
+            node.destroy_node()
+    with pytest.raises(IncompleteLogError, match="node colpitts_slave_log's publish log came corrupted"):
+        logs.finish()
+
+
+def test_a_transfer_cut_short_or_never_answered_is_a_failed_run_not_a_shorter_one(context):
+    n = 3000
+    nodes, writers, logs, spinner = _half_served(n)
+    try:
+        transfer = logs.sources[CONTROLLER_NODE]
+        transfer.finishing = True
+        spin_until(spinner, lambda: (logs.consume(), transfer.received > 0)[1], poll_s=0.01)
+        spinner.close()
+        writers[CONTROLLER_NODE].destroy_node()  # gone after its first chunk
+        nodes.remove(writers[CONTROLLER_NODE])
+        spinner = Spinner(nodes)
+        end = time.monotonic() + 1.0
+        spin_until(spinner, lambda: (logs.consume(), time.monotonic() > end)[1], poll_s=0.01)
+    finally:
+        spinner.close()
+        for node in nodes:
+            node.destroy_node()
+    with pytest.raises(
+        IncompleteLogError,
+        match=r"node backstepping_controller_log's publish log did not come whole: "
+        rf"\d+ bytes of {n * publish_log.CONTROL_RECORD.itemsize}$",
+    ):
+        logs.finish()
+    launcher = Node("launcher_without_nodes")
+    transfers = {name: LogTransfer(launcher, f"{name}_absent", records=1) for name in RING}
+    absent = RunLogs(transfers, n_steps=1, dt=DT, delay_steps=0, rtf=1.0)
+    absent.consume()
+    with pytest.raises(
+        IncompleteLogError,
+        match="colpitts_master_absent's publish log did not come whole: 0 bytes "
+        r"\(the node never answered\)",
+    ):
+        absent.finish()
+    launcher.destroy_node()

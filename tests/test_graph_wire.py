@@ -15,7 +15,7 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
 from backstepping_controller.controller_node import ControllerNode
-from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD, RecordReader, SegmentSource
+from colpitts_graph.publish_log import CONTROL_RECORD, MASTER_RECORD, STATE_RECORD, RecordReader, SegmentSource
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC, SYNC_ERROR_TOPIC
 from colpitts_master.master_node import MasterNode
@@ -71,11 +71,11 @@ def test_a_plain_subscriber_receives_every_ring_message_with_the_logged_values(t
     finally:
         rclpy.shutdown()
 
-    for topic, who, frame_id in (
-        (MASTER_STATE_TOPIC, "colpitts_master", "master"),
-        (SLAVE_STATE_TOPIC, "colpitts_slave", "slave"),
+    for topic, who, frame_id, record in (
+        (MASTER_STATE_TOPIC, "colpitts_master", "master", MASTER_RECORD),
+        (SLAVE_STATE_TOPIC, "colpitts_slave", "slave", STATE_RECORD),
     ):
-        logged = RecordReader(SegmentSource(logs[who]), STATE_RECORD).read()
+        logged = RecordReader(SegmentSource(logs[who]), record).read()
         msgs = received[topic]
         assert [m.step for m in msgs] == logged["step"].tolist() == list(range(len(msgs)))
         assert all(m.header.frame_id == frame_id and _stamp(m, m.step) and m.t == m.step * H for m in msgs)

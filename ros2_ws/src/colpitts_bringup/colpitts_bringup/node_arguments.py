@@ -17,7 +17,6 @@ import yaml
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.params_file import check_params_file, params_in_namespace
 from colpitts_bringup.processes import NodeSpec
-from colpitts_bringup.run_logs import log_path
 from colpitts_bringup.supervisor import RING_NODES, expected_endpoints
 from colpitts_graph.condition_parameters import condition_parameters
 from colpitts_graph.realtime import fifo_below
@@ -45,11 +44,12 @@ NODE_PACKAGES = {
 }
 
 
-def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
+def node_parameters(config: RunConfig) -> dict[str, dict]:
     """The ring nodes' parameters as a ``--params-file`` document, keyed by the nodes' full names.
 
-    Each node needs ``min_subscribers`` matches on its topic before it publishes, and appends its publish log in
-    ``log_dir``, which the launcher consumes as it grows; the controller switches on exactly at the scenario's
+    Each node needs ``min_subscribers`` matches on its topic before it publishes; it keeps its publish log on its
+    own host, in a directory of its own (the file may go to a node on another host), and the launcher pulls it over
+    the node's ``~/publish_log`` service; the controller switches on exactly at the scenario's
     enable step. The loop's conditions go to the nodes that realise them: the delay and the noise to the
     controller, the slave's own parameters to the slave.
     """
@@ -60,8 +60,6 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
         values = {
             "rate_hz": float(config.rate_hz),
             "min_subscribers": len(endpoints[topic][1]),
-            "publish_log": str(log_path(log_dir, node)),
-            "publish_log_consumed": True,
         }
         if initial_state is not None:
             values["initial_state"] = [float(v) for v in initial_state]
@@ -83,7 +81,7 @@ def node_parameters(config: RunConfig, *, log_dir: Path) -> dict[str, dict]:
 def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ...]:
     """The run's --params-file documents in ``log_dir``: the launcher's, then the user's ``--params`` (which
     overrides it) with its keys in the run's namespace."""
-    files = [(log_dir / "parameters.yaml", node_parameters(config, log_dir=log_dir))]
+    files = [(log_dir / "parameters.yaml", node_parameters(config))]
     if config.params_file is not None:
         user = check_params_file(config.params_file, namespace=config.namespace)
         files.append((log_dir / "user_parameters.yaml", params_in_namespace(user, config.namespace)))

@@ -10,15 +10,18 @@ step; notice a dead process within 0.1 s, a stopped or hung one
 under one of its names that is not the run's own (``colpitts_graph.identity``),
 a stalled ring within ``STALL_TIMEOUT_S``; a status line on a terminal); stop
 the ring with SIGTERM (then SIGKILL), the recorder last; summarise the
-nodes' publish logs, consumed as they grew (``RunLogs``, ticked with every poll)
-and once more after the nodes closed them, and check the nodes' latched run
-parameters against the summary (``run_parameters``).
+nodes' publish logs, pulled over each node's ``~/publish_log`` service as they
+grew (``RunLogs`` over ``LogTransfer``s, ticked with every poll) and until each
+is whole after the last step, before the nodes stop (the one way for nodes on
+this host or another); check the nodes' latched run parameters against the
+summary (``run_parameters``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import signal
 import sys
@@ -34,10 +37,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.liveness import LivenessWatch, WatchedProcess
+from colpitts_bringup.log_transfer import LogTransfer
 from colpitts_bringup.node_arguments import node_specs, write_parameter_files
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_dir import full_disk_note, run_directory
-from colpitts_bringup.run_logs import IncompleteLogError, RunLogs
+from colpitts_bringup.run_logs import IncompleteLogError, RunLogs, expected_records
 from colpitts_bringup.run_parameters import parameter_differences, stated_parameters
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import StatesFile, summarize
@@ -316,6 +320,27 @@ class RunDriver:
         )
         if node.recorder_counts is not None:
             self.wait_for_recorder()
+        self.collect_logs()
+
+    def collect_logs(self) -> None:
+        """Pull the rest of every node's publish log, until each is whole or its transfer failed (``RunLogs.finish``
+        says which); RunError if they make no progress for ``STALL_TIMEOUT_S``."""
+        transfers = list(self.logs.sources.values())
+        for transfer in transfers:
+            transfer.finishing = True
+        last, progress_at = None, time.monotonic()
+
+        def collected() -> bool:
+            nonlocal last, progress_at
+            self.logs.consume()
+            if (progress := [transfer.received for transfer in transfers]) != last:
+                last, progress_at = progress, time.monotonic()
+            elif time.monotonic() - progress_at > self.stall_timeout_s:
+                problems = "; ".join(problem for transfer in transfers if (problem := transfer.problem()))
+                raise RunError(f"the publish logs stopped coming for {self.stall_timeout_s:.0f} s: {problems}")
+            return all(transfer.whole or transfer.error is not None for transfer in transfers)
+
+        self.spin_until(collected, timeout_s=math.inf, what=lambda: "the publish logs")
 
     def show_status(self, *, rate_hz: float) -> None:
         """One refresh of the status line from the latest heartbeats and the logs' late steps."""
@@ -358,11 +383,13 @@ def _interrupt(signum: int, frame: object) -> None:
     _signals_received.append(signum)
 
 
-def _run_logs(config: RunConfig, *, log_dir: Path, save_states: bool) -> RunLogs:
-    """The consumer of the run's publish logs in ``log_dir``, keeping the states there too for ``--save-states``."""
+def _run_logs(config: RunConfig, node: SupervisorNode, *, log_dir: Path, save_states: bool) -> RunLogs:
+    """The consumer of the run's publish logs, pulled by ``node`` from each ring node, keeping the states in
+    ``log_dir`` for ``--save-states``."""
     scenario = config.scenario
-    return RunLogs.in_directory(
-        log_dir,
+    records = expected_records(scenario.n_steps)
+    return RunLogs(
+        {name: LogTransfer(node, name, records=records[name]) for name in RING_NODES},
         n_steps=scenario.n_steps,
         dt=scenario.dt,
         delay_steps=scenario.conditions.delay_steps,
@@ -440,13 +467,13 @@ def _launch(
     status_line = status_line or StatusLine(sys.stdout, active=False)
     with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
-        logs = _run_logs(config, log_dir=log_dir, save_states=save_path is not None)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
             recording=config.record_dir is not None,
             viewing=config.foxglove_port is not None,
             namespace=config.namespace,
         )
+        logs = _run_logs(config, node, log_dir=log_dir, save_states=save_path is not None)
         discovery_end = time.monotonic() + config.discovery_window_s
         try:
             look_for_another_graph(node, until=discovery_end)
@@ -493,7 +520,6 @@ def _launch(
             )
             return LaunchResult(RUN_FAILED, error=ended)
         scenario = config.scenario
-        logs.consume()  # the nodes' last blocks, written as they closed
         try:
             facts, stats = logs.finish()
         except IncompleteLogError as incomplete:
@@ -508,7 +534,7 @@ def _launch(
                 logs.states.save(save_path)
             except OSError as error:
                 return LaunchResult(RUN_FAILED, summary, f"--save-states: cannot write {save_path}: {error.strerror}")
-    stated = stated_parameters(config, log_dir=log_dir, facts=facts)
+    stated = stated_parameters(config, facts=facts)
     if differences := parameter_differences(stated, node.run_parameters):
         return LaunchResult(RUN_FAILED, summary, f"the run is not the one its summary states: {'; '.join(differences)}")
     if summary["diverged_at_step"] is not None:

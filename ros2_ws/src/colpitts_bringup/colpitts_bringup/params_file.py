@@ -37,9 +37,7 @@ LAUNCHER_OPTIONS = {
     "lead": "--lead",
     **dict(zip(CONTROLLER_CONDITIONS, ("--delay-steps", "--noise-std", "--noise-seed"))),
     **dict.fromkeys(SLAVE_CONDITIONS, "--slave-params or --mismatch"),
-    **dict.fromkeys(
-        ("min_subscribers", "sync_error_min_subscribers", "publish_log", "publish_log_consumed"), SET_BY_LAUNCHER
-    ),
+    **dict.fromkeys(("min_subscribers", "sync_error_min_subscribers", "publish_log"), SET_BY_LAUNCHER),
 }
 
 

@@ -38,7 +38,7 @@ def run_directory(*, n_steps: int, parent: Path | None = None) -> Iterator[Path]
     RunDirectoryError if the run's logs would not fit there, if it cannot be made, or on a full disk while it is in
     use."""
     needed = log_bytes(n_steps) + MARGIN_BYTES
-    path = make_scratch_dir(RUN_DIR_PREFIX, needed_bytes=needed, what="the run's logs", parent=parent)
+    path = make_scratch_dir(RUN_DIR_PREFIX, needed_bytes=needed, what="the run's logs need", parent=parent)
     try:
         yield path
     except OSError as error:

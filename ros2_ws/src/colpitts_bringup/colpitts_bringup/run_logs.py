@@ -1,37 +1,37 @@
 """The run's publish logs (``colpitts_graph.publish_log``), consumed while the run goes: the summary as they grow.
 
 The master's and the slave's logs hold every state they published, the
-controller's every input with its gains; one directory per run holds their
-segment files. ``RunLogs`` takes what each log has gained since the last look
-(the launcher looks once a second, and once more after the run), checks it, folds
-it into the running figures (``StreamingRunFacts``, ``StreamingTiming``, and the
-states for ``--save-states`` if asked) and lets the source delete what was read.
-No ring message is received by the launcher, the logs take bounded disk, and the
-launcher's memory stays flat however long the run.
+controller's every input with its gains; the master's also the times of each
+step on its own clock (released, due, finished: S_{k+1} arrived), the only
+clock the timing figures read, so that they mean the same on one host or
+several. Each node keeps its log on its own host; ``RunLogs`` takes what each
+log has gained since the last look (the launcher looks once a second, and until
+every log is whole after the run), checks it, folds it into the running figures
+(``StreamingRunFacts``, ``StreamingTiming``, and the states for
+``--save-states`` if asked). No ring message is received by the launcher, and
+its memory stays flat however long the run.
 
-``RunLogs`` reads ``ByteSource``s: segment files on this host today, any other
-source of the same bytes (a node on another host streaming its log) tomorrow.
+``RunLogs`` reads ``ByteSource``s: the launcher's are ``LogTransfer``s, one per
+node, over the nodes' ``~/publish_log`` services, wherever the nodes run.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 
 from colpitts_bringup.summary import StatesFile, StreamingTiming
 from colpitts_core.run_record import RunFacts, StreamingRunFacts
-from colpitts_graph.publish_log import CONTROL_RECORD, STATE_RECORD, ByteSource, RecordReader, SegmentSource
+from colpitts_graph.publish_log import CONTROL_RECORD, MASTER_RECORD, STATE_RECORD, ByteSource, RecordReader
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
 
-LOG_RECORDS = {MASTER_NODE: STATE_RECORD, SLAVE_NODE: STATE_RECORD, CONTROLLER_NODE: CONTROL_RECORD}
+LOG_RECORDS = {MASTER_NODE: MASTER_RECORD, SLAVE_NODE: STATE_RECORD, CONTROLLER_NODE: CONTROL_RECORD}
 STATE_FIELDS = ("x", "y", "z")
 GAIN_FIELDS = ("k1", "k2", "k3")
-# How often the launcher takes what the logs gained while the run goes: the status line's period (each look costs
-# about a millisecond whatever it takes). It looks at once, at its next poll, when a log has ended a segment: a node
-# waits for that segment's deletion only if it fills the next one within a poll (65,536 records in 0.1 s).
+# How often the launcher takes what the logs gained while the run goes: the status line's period (each look is one
+# request to each node; a node deletes the segments the launcher has taken).
 CONSUME_PERIOD_S = 1.0
 
 
@@ -40,9 +40,9 @@ class IncompleteLogError(RuntimeError):
     delay; the message says whose and what."""
 
 
-def log_path(log_dir: Path, node: str) -> Path:
-    """The ``publish_log`` base of ``node`` in a run whose logs go to ``log_dir`` (its segments: BASE.0, ...)."""
-    return log_dir / f"{node}.bin"
+def expected_records(n_steps: int) -> dict[str, int]:
+    """Node -> the records its log holds in a run of ``n_steps`` steps: states 0..N, inputs 0..N-1."""
+    return {MASTER_NODE: n_steps + 1, SLAVE_NODE: n_steps + 1, CONTROLLER_NODE: n_steps}
 
 
 def _columns(records: np.ndarray, fields: tuple[str, ...]) -> np.ndarray:
@@ -77,24 +77,24 @@ class RunLogs:
         states: StatesFile | None = None,
     ) -> None:
         self._readers = {node: RecordReader(sources[node], LOG_RECORDS[node]) for node in LOG_RECORDS}
-        self._expected = {MASTER_NODE: n_steps + 1, SLAVE_NODE: n_steps + 1, CONTROLLER_NODE: n_steps}
+        self._expected = expected_records(n_steps)
         self._logged = dict.fromkeys(LOG_RECORDS, 0)
         self._delay = delay_steps
         # The states logged by one of master and slave and not yet by the other (the master runs up to its window
         # ahead, and either's last block may not be flushed yet): from step self._paired on.
-        self._unpaired = {MASTER_NODE: np.zeros(0, STATE_RECORD), SLAVE_NODE: np.zeros(0, STATE_RECORD)}
+        self._unpaired = {node: np.zeros(0, LOG_RECORDS[node]) for node in (MASTER_NODE, SLAVE_NODE)}
         self._paired = 0
-        self._previous_master = np.zeros(0, STATE_RECORD)  # M_{k-1} for the first state of the next pair: k-1's
+        self._n_steps = n_steps
         self.facts = StreamingRunFacts(dt=dt, n_steps=n_steps, delay_steps=delay_steps)
         self.timing = StreamingTiming(rtf=rtf)
         self.states = states
         self._error: IncompleteLogError | None = None
         self._consumed_at = -float("inf")
 
-    @classmethod
-    def in_directory(cls, log_dir: Path, **run: object) -> RunLogs:
-        """The logs of a run whose nodes write their segments in ``log_dir`` (``log_path``)."""
-        return cls({node: SegmentSource(log_path(log_dir, node)) for node in LOG_RECORDS}, **run)
+    @property
+    def sources(self) -> dict[str, ByteSource]:
+        """Node -> the source of its log."""
+        return {node: reader.source for node, reader in self._readers.items()}
 
     @property
     def late(self) -> int:
@@ -123,10 +123,13 @@ class RunLogs:
                     self._error = IncompleteLogError(f"node {node}'s log: {error}")
 
     def finish(self) -> tuple[RunFacts, dict]:
-        """The run's facts and timing (``StreamingTiming.stats``), from everything logged (call ``consume`` once
-        the nodes have closed their logs); IncompleteLogError if a log is not the run's whole."""
+        """The run's facts and timing (``StreamingTiming.stats``), from everything logged (call ``consume`` until
+        every source has it all); IncompleteLogError if a log is not the run's whole, or did not come whole."""
         if self._error is not None:
             raise self._error
+        for reader in self._readers.values():
+            if (problem := reader.source.problem()) is not None:
+                raise IncompleteLogError(problem)
         for node, expected in self._expected.items():
             if self._logged[node] < expected:
                 raise IncompleteLogError(f"node {node} logged {self._logged[node]} of the run's {expected} messages")
@@ -140,9 +143,15 @@ class RunLogs:
         self._logged[node] += len(records)
         if node == CONTROLLER_NODE:
             self._take_inputs(first, records)
-        else:
-            self._unpaired[node] = np.concatenate((self._unpaired[node], records))
-            self._pair()
+            return
+        if node == MASTER_NODE:
+            timed = records[records["step"] < self._n_steps]  # M_N releases no step
+            if np.isnan(timed["finished"]).any():  # the run stopped first
+                k = int(timed["step"][np.isnan(timed["finished"])][0])
+                raise IncompleteLogError(f"node {MASTER_NODE} logged step {k} unfinished: S_{k + 1} never reached it")
+            self.timing.add(released=timed["published"], deadline=timed["deadline"], finished=timed["finished"])
+        self._unpaired[node] = np.concatenate((self._unpaired[node], records))
+        self._pair()
 
     def _take_inputs(self, first: int, records: np.ndarray) -> None:
         steps = records["step"]
@@ -160,8 +169,7 @@ class RunLogs:
             self.states.add_inputs(first, records["u"], records["enabled"], gains)
 
     def _pair(self) -> None:
-        """Take the states both master and slave have logged: M_k and S_k give e_k; M_{k-1} and S_k the timing of
-        step k - 1 (released by M_{k-1}, finished by S_k)."""
+        """Take the states both master and slave have logged: M_k and S_k give e_k."""
         n = min(len(self._unpaired[MASTER_NODE]), len(self._unpaired[SLAVE_NODE]))
         if n == 0:
             return
@@ -173,9 +181,4 @@ class RunLogs:
         self.facts.add_states(master_states, slave_states)
         if self.states is not None:
             self.states.add_states(first, master_states, slave_states)
-        releases = np.concatenate((self._previous_master, master))
-        finished = slave["published"][1:] if first == 0 else slave["published"]  # S_0 finishes no step
-        released, deadline = releases["published"][: len(finished)], releases["deadline"][: len(finished)]
-        self.timing.add(released=released, deadline=deadline, finished=finished)
-        self._previous_master = master[-1:]
         self._paired += n

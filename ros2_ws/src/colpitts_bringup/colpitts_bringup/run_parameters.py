@@ -10,8 +10,6 @@ published as it started; any difference fails the run, naming it.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from colpitts_bringup.config import RunConfig
@@ -21,10 +19,10 @@ from colpitts_core.run_record import RunFacts
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE, absolute_name
 
 
-def stated_parameters(config: RunConfig, *, log_dir: Path, facts: RunFacts) -> dict[str, dict[str, object]]:
+def stated_parameters(config: RunConfig, *, facts: RunFacts) -> dict[str, dict[str, object]]:
     """node -> {parameter: value} the summary states the run had: each parameter the launcher set, the controller's
     gains at step 0 and the oscillators' initial states, as the nodes logged them."""
-    document = node_parameters(config, log_dir=log_dir)
+    document = node_parameters(config)
     stated = {node: dict(document[absolute_name(node, config.namespace)]["ros__parameters"]) for node in RING_NODES}
     stated[CONTROLLER_NODE] |= {gain: facts.gains[0][gain] for gain in ("k1", "k2", "k3")}
     stated[MASTER_NODE]["initial_state"] = list(facts.master_x0)

@@ -54,13 +54,13 @@ def remove_stale_dirs(parent: Path, prefix: str) -> list[Path]:
 
 def make_scratch_dir(prefix: str, *, needed_bytes: int, what: str, parent: Path | None = None) -> Path:
     """A new directory ``<prefix><pid>_*`` in ``parent`` (the temporary directory), the stale ones of the prefix
-    removed first; ScratchDirectoryError if ``needed_bytes`` (``what`` needs them) do not fit there, or it cannot be
-    made. The caller removes it."""
+    removed first; ScratchDirectoryError if ``needed_bytes`` do not fit there (``what``: who needs them, e.g. "the
+    run's logs need"), or it cannot be made. The caller removes it."""
     parent = Path(tempfile.gettempdir()) if parent is None else parent
     remove_stale_dirs(parent, prefix)
     try:
         if free_bytes(parent) < needed_bytes:
-            raise ScratchDirectoryError(f"{disk_message(parent)}: {what} need {needed_bytes / 1024:.0f} KiB")
+            raise ScratchDirectoryError(f"{disk_message(parent)}: {what} {needed_bytes / 1024:.0f} KiB")
         return Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}_", dir=parent))
     except OSError as error:
         raise ScratchDirectoryError(disk_message(parent, error)) from None

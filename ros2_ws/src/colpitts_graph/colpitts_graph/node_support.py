@@ -34,6 +34,7 @@ from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
 
 from colpitts_core.cli_support import check_ros_domain_id
+from colpitts_core.scratch import ScratchDirectoryError
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.identity import PublisherIdentity
 from colpitts_graph.realtime import lock_memory_if_asked
@@ -241,7 +242,8 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
 
     One ``Spinner`` spins every node made from ``node_classes``, in this process, in one loop; the nodes do
     not know whether they share it. Returns the exit status: 0, or 1 after a fault (a ``RingFaultError`` from a
-    callback: a non-finite value, a foreign publisher), or 2 for a bad parameter (range, type, an
+    callback: a non-finite value, a foreign publisher; or its publish log's directory does not fit on this host's
+    disk: one line), or 2 for a bad parameter (range, type, an
     inadmissible value, one the node does not have: one line on stderr), or a ROS_DOMAIN_ID Fast DDS cannot use.
     ``--help`` prints ``node_usage`` and returns 0, starting nothing. ``batch_s``: ``Spinner.spin``'s.
     """
@@ -259,12 +261,12 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
         for node_class in node_classes:
             nodes.append(node_class())
             check_overrides_declared(nodes[-1])
-    except (ValueError, ParameterException) as error:
+    except (ValueError, ParameterException, ScratchDirectoryError) as error:
         print(f"{program_name()}: error: {error}", file=sys.stderr)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-        return BAD_PARAMETER_EXIT_STATUS
+        return FAULT_EXIT_STATUS if isinstance(error, ScratchDirectoryError) else BAD_PARAMETER_EXIT_STATUS
     for node in nodes:
         publish_run_parameters(node)
         # Also warms the logging path up: a process's first log line took 31 ms here, a node's first 1 ms,

@@ -1,24 +1,31 @@
-"""What a ring node published, step by step, appended to segment files: the exact source of a run's summary.
+"""What a ring node published, step by step, appended to segment files on its own host, served to whoever drives
+the run: the exact source of a run's summary.
 
-Each node that is given a ``publish_log`` path BASE appends one fixed-size
-record per message it publishes (the publish time on CLOCK_MONOTONIC, the step
-and the values), in blocks, flushed at least every ``FLUSH_PERIOD_S``, to the
-segment files BASE.0, BASE.1, ... of ``publish_log_segment`` records each. It
-closes a segment before it begins the next, so a reader that sees segment i + 1
-has all of segment i. The log's bytes are the records one after the other,
-nothing else: segment files are one way to carry them (``SegmentSource``);
-``RecordReader`` takes them from any ``ByteSource``.
+Each ring node appends one fixed-size record per message it publishes (the
+publish time on its CLOCK_MONOTONIC, the step and the values), in blocks,
+flushed at least every ``FLUSH_PERIOD_S``, to the segment files BASE.0,
+BASE.1, ... of ``publish_log_segment`` records each. BASE is its
+``publish_log`` parameter, or (by default) a file in a temporary directory of
+its own on its own host, made where the log fits and removed when the node
+goes. The log's bytes are the records one after the other, nothing else:
+segment files are one way to carry them (``SegmentSource``); ``RecordReader``
+takes them from any ``ByteSource``.
 
-With ``publish_log_consumed`` (the launcher sets it: it reads each segment as it
-grows and deletes it once the next one has begun) the node keeps at most two
-segment files: before it begins segment i + 1 it waits until segment i - 1 is
-gone. The log then takes at most 2 x ``publish_log_segment`` records of disk (and
-one block more at shutdown, when the node does not wait), however long the run.
-The node's memory stays flat either way.
+``PublishLog.serve`` answers the node's ``~/publish_log`` service
+(colpitts_msgs/srv/PublishLogChunk): the bytes from an offset on, at most a
+chunk, with the count and SHA-256 of every byte written so far, so that the
+caller (the launcher, on any host) can tell a whole log from a truncated one.
+A request from offset X says that the caller holds every byte before X: the
+node deletes the segments wholly before it. The launcher pulls once a second
+while the run goes, so a node keeps about two segments on disk however long
+the run (more only while nobody pulls); the node's memory stays flat either way.
 """
 
 from __future__ import annotations
 
+import array
+import hashlib
+import shutil
 import time
 from pathlib import Path
 from typing import BinaryIO, Protocol
@@ -26,13 +33,29 @@ from typing import BinaryIO, Protocol
 import numpy as np
 from rclpy.node import Node
 
+from colpitts_core.scratch import make_scratch_dir
 from colpitts_graph.descriptors import declare_described
+from colpitts_msgs.srv import PublishLogChunk
 
 STATE_RECORD = np.dtype(
     [("published", "f8"), ("deadline", "f8"), ("step", "i8"), ("x", "f8"), ("y", "f8"), ("z", "f8")]
 )
-"""An oscillator state as published. ``deadline``: when the step this state starts must be finished (S_{k+1}
-published), on the pacer's clock; NaN where the node does not pace the run (the slave, or as fast as possible)."""
+"""An oscillator state as the slave published it (``deadline`` NaN: the slave does not pace the run)."""
+
+MASTER_RECORD = np.dtype(
+    [
+        ("published", "f8"),
+        ("deadline", "f8"),
+        ("finished", "f8"),
+        ("step", "i8"),
+        ("x", "f8"),
+        ("y", "f8"),
+        ("z", "f8"),
+    ]
+)
+"""A master state M_k as published, with the times of step k on the master's clock alone: ``published`` (step k
+released), ``deadline`` (when S_{k+1} must be there, NaN as fast as possible) and ``finished`` (when S_{k+1}
+arrived at the master; NaN for the last step's state, which no S follows)."""
 
 CONTROL_RECORD = np.dtype(
     [
@@ -53,7 +76,8 @@ BLOCK_RECORDS = 1024
 FLUSH_PERIOD_S = 0.1
 SEGMENT_RECORDS = 65536  # 3 MiB of states, 3.6 MiB of inputs per segment file
 MAX_SEGMENT_RECORDS = 2**31 - 1
-READER_POLL_S = 0.005  # how often a node waiting for its log's reader looks again
+LOG_DIR_PREFIX = "colpitts_log_"
+LOG_MARGIN_BYTES = 1 << 16  # the filesystem's own
 
 
 def segment_path(base: str | Path, index: int) -> Path:
@@ -61,16 +85,25 @@ def segment_path(base: str | Path, index: int) -> Path:
     return Path(f"{base}.{index}")
 
 
+def log_bytes(record: np.dtype, *, n_steps: int | None = None) -> int:
+    """The most a publish log of ``record``s takes on disk at once while its reader pulls: two segments and a block
+    (fewer for a run of ``n_steps`` steps)."""
+    records = 2 * SEGMENT_RECORDS + BLOCK_RECORDS
+    return (records if n_steps is None else min(n_steps + 1, records)) * record.itemsize
+
+
 class PublishLog:
-    """Appends records of ``dtype`` to the segments of the node's ``publish_log`` ('' = not kept)."""
+    """Appends records of ``dtype`` to the segments of the node's ``publish_log`` (by default in a temporary
+    directory of its own), and serves them (``serve``)."""
 
     def __init__(self, node: Node, dtype: np.dtype) -> None:
         base = declare_described(
             node,
             "publish_log",
             "",
-            "Path BASE of the files BASE.0, BASE.1, ... to append a record of every published message to (the "
-            "launcher's source of the run summary); empty: not kept.",
+            "Path BASE of the files BASE.0, BASE.1, ... to append a record of every published message to, on this "
+            "host (the source of the run summary, served on ~/publish_log); empty: in a temporary directory of the "
+            "node's own, removed when it goes.",
         )
         self._segment_records = declare_described(
             node,
@@ -79,20 +112,29 @@ class PublishLog:
             "Records per publish log segment file.",
             value_range=(BLOCK_RECORDS, MAX_SEGMENT_RECORDS),
         )
-        self._consumed = declare_described(
-            node,
-            "publish_log_consumed",
-            False,
-            "Whether a reader deletes each segment of the publish log once it has read it (the launcher does): "
-            "then the node keeps at most two segment files, and waits for the reader before it begins a third.",
-        )
-        self._logger = node.get_logger()
+        self.directory: Path | None = None  # the node's own, removed by close()
+        if base:
+            if not Path(base).parent.is_dir():
+                raise ValueError(f"publish_log = {base!r}: its directory does not exist on this host")
+        else:
+            needed = log_bytes(dtype) + LOG_MARGIN_BYTES
+            what = f"{node.get_name()}'s publish log needs"
+            self.directory = make_scratch_dir(f"{LOG_DIR_PREFIX}{node.get_name()}_", needed_bytes=needed, what=what)
+            base = str(self.directory / "publish_log.bin")
         self._base = base
         self._index, self._in_segment = 0, 0
-        self._file: BinaryIO | None = open(segment_path(base, 0), "wb") if base else None  # noqa: SIM115
+        self._file: BinaryIO | None = open(segment_path(base, 0), "wb")  # noqa: SIM115 - until the next segment
         self._block = np.zeros(BLOCK_RECORDS, dtype=dtype)
         self._count = 0
         self._flushed_at = time.perf_counter()
+        self._written = 0  # bytes
+        self._sha256 = hashlib.sha256()
+        self._deleted_below = 0  # segments 0.. this - 1 are gone
+
+    @property
+    def records(self) -> int:
+        """Records appended so far (written or in the block)."""
+        return self._written // self._block.itemsize + self._count
 
     def append(self, published: float, *values: float) -> None:
         """Record a message published at ``published`` (perf_counter s) with ``values`` (the other fields)."""
@@ -103,56 +145,77 @@ class PublishLog:
         if self._count == BLOCK_RECORDS or published - self._flushed_at >= FLUSH_PERIOD_S:
             self.flush()
 
-    def flush(self, *, wait_for_reader: bool = True) -> None:
+    def flush(self) -> None:
         """Write the records held so far, beginning the next segment where one is full."""
         if self._file is None:
             return
         records = self._block[: self._count]
         while len(records):
             if self._in_segment == self._segment_records:
-                self._begin_next_segment(wait_for_reader=wait_for_reader)
+                self._file.close()
+                self._index += 1
+                self._file = open(segment_path(self._base, self._index), "wb")  # noqa: SIM115 - until the next
+                self._in_segment = 0
             part = records[: self._segment_records - self._in_segment]
-            self._file.write(part.tobytes())
+            data = part.tobytes()
+            self._file.write(data)
+            self._sha256.update(data)
+            self._written += len(data)
             self._in_segment += len(part)
             records = records[len(part) :]
         self._file.flush()
         self._count = 0
         self._flushed_at = time.perf_counter()
 
-    def _begin_next_segment(self, *, wait_for_reader: bool) -> None:
-        """Close the full segment, then (a consumed log) wait until the one before it was read, then begin the
-        next: once a segment exists, the one before it is complete."""
-        self._file.close()
-        self._index += 1
-        older = segment_path(self._base, self._index - 2)
-        if self._consumed and wait_for_reader and older.exists():
-            self._logger.warning(f"publish log: waiting for its reader to take {older.name} (at most two files)")
-            while older.exists():
-                time.sleep(READER_POLL_S)
-        self._file = open(segment_path(self._base, self._index), "wb")  # noqa: SIM115 - until the next segment
-        self._in_segment = 0
+    def serve(self, request: PublishLogChunk.Request, response: PublishLogChunk.Response) -> PublishLogChunk.Response:
+        """The ``~/publish_log`` service: the bytes from ``request.offset`` on (at most ``max_bytes``, within one
+        segment), once the records held were written; the segments wholly before the offset are deleted."""
+        self.flush()
+        segment_bytes = self._segment_records * self._block.itemsize
+        index = request.offset // segment_bytes
+        response.written, response.sha256 = self._written, self._sha256.hexdigest()
+        response.complete = request.records > 0 and self.records >= request.records
+        if request.offset > self._written or index < self._deleted_below:
+            kept = self._deleted_below * segment_bytes
+            response.error = f"no byte {request.offset}: it holds bytes {kept} to {self._written} of its log"
+            return response
+        while self._deleted_below < min(index, self._index):
+            segment_path(self._base, self._deleted_below).unlink(missing_ok=True)
+            self._deleted_below += 1
+        size = min(request.max_bytes, self._written - request.offset, (index + 1) * segment_bytes - request.offset)
+        if size > 0:
+            with segment_path(self._base, index).open("rb") as file:
+                file.seek(request.offset - index * segment_bytes)
+                response.data = array.array("B", file.read(size))
+        return response
 
     def close(self) -> None:
-        """Flush and close (at shutdown: the last block is written without waiting, the reader may be gone)."""
+        """Flush and close; the node's own directory is removed (the log was served, or the run is over)."""
         if self._file is not None:
-            self.flush(wait_for_reader=False)
+            self.flush()
             self._file.close()
             self._file = None
+        if self.directory is not None:
+            shutil.rmtree(self.directory, ignore_errors=True)
+            self.directory = None
 
 
 class ByteSource(Protocol):
     """Where the bytes of a publish log come from: ``read`` returns those that came since the last call, in
-    order (b'' if none); ``wants_reading`` says whether it holds what a read would free (its writer may be
-    waiting for that)."""
+    order (b'' if none); ``wants_reading`` says whether a read would take something now; ``problem`` says why
+    the bytes did not all come (a transfer cut short, corrupted), or None."""
 
     def read(self) -> bytes: ...
 
     def wants_reading(self) -> bool: ...
 
+    def problem(self) -> str | None: ...
+
 
 class SegmentSource:
-    """The bytes of the publish log ``base`` as its node writes them, across its segment files; each segment is
-    deleted once it has been read to its end and the next one has begun (the node closed it first)."""
+    """The bytes of the publish log ``base`` as its node writes them, read from its segment files on this host
+    (a test's look at a node's log); each segment is deleted once it has been read to its end and the next one has
+    begun (the node closed it first)."""
 
     def __init__(self, base: str | Path) -> None:
         self._base = base
@@ -160,9 +223,12 @@ class SegmentSource:
         self._file: BinaryIO | None = None
 
     def wants_reading(self) -> bool:
-        """Whether the segment being read has ended (the next one has begun): a read would delete it, and the node
-        waits for that before it begins another."""
+        """Whether the segment being read has ended (the next one has begun): a read would delete it."""
         return segment_path(self._base, self._index + 1).exists()
+
+    def problem(self) -> str | None:
+        """None: the files are the log itself."""
+        return None
 
     def read(self) -> bytes:
         """The bytes appended since the last call (b'' while the log has not begun)."""

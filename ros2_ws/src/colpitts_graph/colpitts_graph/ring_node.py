@@ -9,6 +9,7 @@ from colpitts_graph.heartbeat import Heartbeat, Status
 from colpitts_graph.node_support import PublisherGuard, declare_min_subscribers, declare_step_size
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.publish_log import PublishLog
+from colpitts_msgs.srv import PublishLogChunk
 
 
 class RingNode(Node):
@@ -28,8 +29,8 @@ class RingNode(Node):
 
     It makes ``RingParameterService`` instead of rclpy's own, so that a parameter dump loads cleanly
     (``colpitts_graph.parameter_service``); ``self._h``, the step h = 1 / ``rate_hz`` s; ``self._min_subscribers``;
-    ``self._log``, the log of every message the node publishes, closed (its last block written) when the node is
-    destroyed, so that the launcher reads a complete log once the process has ended; ``self._heartbeat``, which
+    ``self._log``, the log of every message the node publishes, on this host, served on ``~/publish_log`` to the
+    launcher that drives the run (wherever it runs) and removed when the node is destroyed; ``self._heartbeat``, which
     publishes the subclass's ``status()`` on /diagnostics; and the ``PublisherGuard`` of ``inputs``.
     """
 
@@ -39,6 +40,7 @@ class RingNode(Node):
         self._h = declare_step_size(self)
         self._min_subscribers = declare_min_subscribers(self, output_topic)
         self._log = PublishLog(self, record)
+        self.create_service(PublishLogChunk, "~/publish_log", self._log.serve)
         self._heartbeat = Heartbeat(self, self.status)
         PublisherGuard(self, inputs)
 

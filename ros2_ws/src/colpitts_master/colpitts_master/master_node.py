@@ -8,13 +8,17 @@ t0 + (k - lead) h / rtf (the spinner wakes the node then): ``lead`` steps
 early, so that the ring has lead + 1 periods to finish step k (publish
 S_{k+1}) by its deadline t0 + (k + 1) h / rtf; with rtf = 0 as soon as the
 window allows. Each M_k goes to the publish log with its publish time and
-that deadline; the heartbeat reports the last step published.
+that deadline, and the time S_{k+1} arrived (step k finished), all on the
+master's clock: M_k's record waits for S_{k+1} (at most ``window`` records
+wait), so the run's lateness and latency never compare two hosts' clocks. The
+heartbeat reports the last step published.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rosgraph_msgs.msg import Clock
@@ -32,7 +36,7 @@ from colpitts_graph.node_support import (
     spin_nodes,
     stamp,
 )
-from colpitts_graph.publish_log import STATE_RECORD
+from colpitts_graph.publish_log import MASTER_RECORD
 from colpitts_graph.ring_node import RingNode
 from colpitts_graph.topics import (
     CLOCK_QOS,
@@ -58,7 +62,7 @@ class MasterNode(RingNode):
 
     def __init__(self) -> None:
         super().__init__(
-            MASTER_NODE, STATE_RECORD, output_topic=MASTER_STATE_TOPIC, inputs={SLAVE_STATE_TOPIC: SLAVE_NODE}
+            MASTER_NODE, MASTER_RECORD, output_topic=MASTER_STATE_TOPIC, inputs={SLAVE_STATE_TOPIC: SLAVE_NODE}
         )
         self._rtf = declare_described(
             self,
@@ -109,6 +113,10 @@ class MasterNode(RingNode):
 
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
+        # (published, deadline, step, x, y, z) of each M_k published whose S_{k+1} has not arrived (logged then), and
+        # (step, arrival time) of each S_j arrived before M_{j-1} was published: a few steps at most either way.
+        self._unfinished: deque[tuple[float, ...]] = deque()
+        self._arrivals: deque[tuple[int, float]] = deque()
         self._t0: float | None = None
 
     def on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -136,9 +144,29 @@ class MasterNode(RingNode):
         return DiagnosticStatus.OK, message, {"step": self._next - 1}
 
     def on_slave_state(self, data: bytes) -> None:
-        """S_k arrived (serialized): the window moves on."""
+        """S_k arrived (serialized): step k - 1 is finished, on this node's clock; the window moves on."""
+        arrived = time.perf_counter()
         self._slave_step = OSCILLATOR_STATE.decode_fields(data)[0]
+        self._arrivals.append((self._slave_step, arrived))
+        self._log_finished()
         self._publish_due()
+
+    def _log_finished(self) -> None:
+        """Log each M_k published whose step is finished (S_{k+1} arrived: under a transport delay that may be
+        before M_k was published) with that finish time, in order; the last step's state (no S follows it) once the
+        step before it is logged."""
+        while self._unfinished:
+            published, deadline, k, *state = self._unfinished[0]
+            if k == self._last:
+                finished = math.nan
+            else:
+                while self._arrivals and self._arrivals[0][0] <= k:  # S_0, which finishes no step
+                    self._arrivals.popleft()
+                if not self._arrivals or self._arrivals[0][0] != k + 1:
+                    return
+                finished = self._arrivals.popleft()[1]
+            self._unfinished.popleft()
+            self._log.append(published, deadline, finished, k, *state)
 
     def _publish_due(self) -> None:
         """Publish every step that is due (its deadline passed, or at once with rtf = 0) and inside the window."""
@@ -156,8 +184,8 @@ class MasterNode(RingNode):
             clock = self._clock_msg.clock
             clock.sec, clock.nanosec = sec, nanosec
             self._clock_pub.publish(self._clock_msg)
-            # Logged before publishing: a run counts as complete once its messages were received.
-            self._log.append(time.perf_counter(), self._t0 + (k + 1) * period, k, *self._state)
+            self._unfinished.append((time.perf_counter(), self._t0 + (k + 1) * period, k, *self._state))
+            self._log_finished()
             self._state_pub.publish(self._encode_state(sec, nanosec, k, t, *self._state))
             self._next = k + 1
             if k < self._last:
@@ -177,6 +205,13 @@ class MasterNode(RingNode):
     def on_deadline(self) -> None:
         """The spinner's wakeup at a step's deadline."""
         self._publish_due()
+
+    def destroy_node(self) -> None:
+        """Log the states whose step never finished (the run was stopped), then close."""
+        while self._unfinished:
+            published, deadline, k, *state = self._unfinished.popleft()
+            self._log.append(published, deadline, math.nan, k, *state)
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
