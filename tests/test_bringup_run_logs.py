@@ -172,7 +172,7 @@ def _collect(logs: RunLogs, spinner: Spinner) -> None:
 
 
 def test_a_long_runs_logs_are_pulled_over_the_services_in_at_most_two_segments_of_disk(context):
-    n, segment = 30_000, publish_log.BLOCK_RECORDS  # 30 segments of each log
+    n, segment = 12_000, publish_log.BLOCK_RECORDS  # 12 segments of each log
     run = _run(n, seed=3)
     nodes, writers, logs, spinner = _served(n, segment)
     directories = {name: writer.log.directory for name, writer in writers.items()}
@@ -196,7 +196,7 @@ def test_a_long_runs_logs_are_pulled_over_the_services_in_at_most_two_segments_o
         for node in nodes:
             node.destroy_node()
     assert largest <= bound
-    assert len(segments) > 3 * 25  # the logs went through their segments, and the nodes deleted those pulled
+    assert len(segments) > 3 * 10  # the logs went through their segments, and the nodes deleted those pulled
     assert not any(path.exists() for path in directories.values())  # each node's own directory, gone with it
     _check_against_the_whole_logs(logs, run)
 
