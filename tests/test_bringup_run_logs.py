@@ -176,7 +176,8 @@ def test_a_long_runs_logs_are_pulled_over_the_services_in_at_most_two_segments_o
     run = _run(n, seed=3)
     nodes, writers, logs, spinner = _served(n, segment)
     directories = {name: writer.log.directory for name, writer in writers.items()}
-    bound = sum(publish_log.log_bytes(LOG_RECORDS[name]) * segment // publish_log.SEGMENT_RECORDS for name in RING)
+    # Two segments and a block of each log, and a block more (appended since the last pull).
+    bound = sum(publish_log.log_bytes(LOG_RECORDS[name], segment_records=segment) for name in RING)
     bound += publish_log.BLOCK_RECORDS * sum(record.itemsize for record in LOG_RECORDS.values())
     largest, segments = 0, set()
     try:

@@ -85,10 +85,10 @@ def segment_path(base: str | Path, index: int) -> Path:
     return Path(f"{base}.{index}")
 
 
-def log_bytes(record: np.dtype, *, n_steps: int | None = None) -> int:
+def log_bytes(record: np.dtype, *, segment_records: int = SEGMENT_RECORDS, n_steps: int | None = None) -> int:
     """The most a publish log of ``record``s takes on disk at once while its reader pulls: two segments and a block
     (fewer for a run of ``n_steps`` steps)."""
-    records = 2 * SEGMENT_RECORDS + BLOCK_RECORDS
+    records = 2 * segment_records + BLOCK_RECORDS
     return (records if n_steps is None else min(n_steps + 1, records)) * record.itemsize
 
 
@@ -117,7 +117,7 @@ class PublishLog:
             if not Path(base).parent.is_dir():
                 raise ValueError(f"publish_log = {base!r}: its directory does not exist on this host")
         else:
-            needed = log_bytes(dtype) + LOG_MARGIN_BYTES
+            needed = log_bytes(dtype, segment_records=self._segment_records) + LOG_MARGIN_BYTES
             what = f"{node.get_name()}'s publish log needs"
             self.directory = make_scratch_dir(f"{LOG_DIR_PREFIX}{node.get_name()}_", needed_bytes=needed, what=what)
             base = str(self.directory / "publish_log.bin")
