@@ -6,14 +6,16 @@ Everything that can be checked before a process starts is checked here or in
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import importlib.util
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from colpitts_bringup.config import DEFAULT_PRIORITY, DISCOVERY_S, LAYOUTS, RunConfig
+from colpitts_bringup.config import DEFAULT_PRIORITY, DISCOVERY_RANGES, DISCOVERY_S, LAYOUTS, RunConfig
 from colpitts_bringup.liveness import DEFAULT_HANG_TIMEOUT_S, STOPPED_AFTER_S
+from colpitts_bringup.placement import DRIVER_OPTIONS, NODE_CHOICES, parse_nodes, parse_peers
 from colpitts_core.cli_support import (
     ArgumentParser,
     check_ros_domain_id,
@@ -31,7 +33,7 @@ from colpitts_foxglove.bridge_node import (
     check_port_free,
     is_loopback,
 )
-from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW
+from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, RING_NODES
 from colpitts_recorder.cli import add_split_options
 
 PROG = "colpitts_bringup"
@@ -46,6 +48,9 @@ class CommandLine:
     as_json: bool = False
     save_path: str | None = None
     warnings: tuple[str, ...] = ()
+    # The run options given on the command line (RunConfig field -> value): a member checks them against its
+    # driver's (``placement.DriverSettings.member_config``).
+    given_run_options: dict[str, object] = dataclasses.field(default_factory=dict)
 
 
 def recorder_available() -> bool:
@@ -59,6 +64,32 @@ def recorder_available() -> bool:
 def _state(text: str) -> tuple[float, float, float]:
     """argparse type: an oscillator state x,y,z."""
     return comma_floats(text, (3,))  # type: ignore[return-value]
+
+
+# argparse destination -> the RunConfig field of a run option a member shares with its driver.
+_RUN_OPTION_FIELDS = {
+    "duration": "duration",
+    "rate": "rate_hz",
+    "rtf": "rtf",
+    "enable_at": "enable_at",
+    "window": "window",
+    "lead": "lead",
+    "master_x0": "master_x0",
+    "slave_x0": "slave_x0",
+    **dict.fromkeys(("delay_steps", "slave_params", "mismatch", "noise_std", "noise_seed"), "conditions"),
+}
+
+
+def given_options(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> set[str]:
+    """The destinations of the options ``argv`` gives (already parsed once: no error), defaults left out."""
+    defaults = {action: action.default for action in parser._actions}
+    try:
+        for action in defaults:
+            action.default = argparse.SUPPRESS
+        return set(vars(parser.parse_args(argv)))
+    finally:
+        for action, default in defaults.items():
+            action.default = default
 
 
 def parse_args(argv: Sequence[str] | None) -> CommandLine:
@@ -164,8 +195,45 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
     add_condition_options(parser)
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    parser.add_argument(
+        "--nodes",
+        type=parse_nodes,
+        metavar="LIST",
+        help=f"start only these ring nodes here (comma-separated: {', '.join(NODE_CHOICES)}; default all), in the "
+        "chosen layout; without --join this launcher drives the run and waits for the others on the domain",
+    )
+    parser.add_argument(
+        "--join",
+        action="store_true",
+        help="be a member of the run that a launcher without --join drives in this namespace (elsewhere): start "
+        "--nodes with its settings, end with its run",
+    )
+    parser.add_argument(
+        "--discovery",
+        choices=tuple(DISCOVERY_RANGES),
+        default="localhost",
+        help="ROS_AUTOMATIC_DISCOVERY_RANGE for the run's processes: localhost (default: this host, and the "
+        "--peers) or subnet (every host on the local network)",
+    )
+    parser.add_argument(
+        "--peers",
+        type=parse_peers,
+        metavar="ADDR[,ADDR...]",
+        help="ROS_STATIC_PEERS for the run's processes: hosts to discover beyond --discovery (the other hosts' "
+        "addresses)",
+    )
     args = parser.parse_args(argv)
     check_ros_domain_id()
+    given = given_options(parser, argv)
+    if args.join:
+        if args.nodes is None:
+            raise ValueError("--join needs --nodes: the ring nodes this member starts (e.g. --nodes master)")
+        refused = [option for option in DRIVER_OPTIONS if option[2:].replace("-", "_") in given]
+        if refused:
+            raise ValueError(
+                f"--join: {', '.join(refused)} belong(s) to the run's driver (a member records, views, saves and "
+                "reads --params nothing: give them to the launcher without --join)"
+            )
     if args.save_states is not None:
         if not Path(args.save_states).resolve().parent.is_dir():
             raise ValueError(f"--save-states: no such directory: {Path(args.save_states).parent}")
@@ -211,8 +279,13 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         foxglove_max_clients=DEFAULT_MAX_CLIENTS if args.foxglove_max_clients is None else args.foxglove_max_clients,
         master_x0=args.master_x0,
         slave_x0=args.slave_x0,
+        nodes=args.nodes or RING_NODES,
+        join=args.join,
+        discovery=args.discovery,
+        peers=args.peers or (),
     )
     config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
+    given_run_options = {field: getattr(config, field) for dest, field in _RUN_OPTION_FIELDS.items() if dest in given}
     warnings = []
     if config.foxglove_port is not None:  # before any process starts, not once the bridge fails to bind
         check_port_free(config.foxglove_host, config.foxglove_port)
@@ -221,4 +294,10 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
                 f"--foxglove-host {config.foxglove_host}: the live view is open to the network (anyone who can "
                 "reach this machine can connect to it and watch the run)"
             )
-    return CommandLine(config, as_json=args.json, save_path=args.save_states, warnings=tuple(warnings))
+    return CommandLine(
+        config,
+        as_json=args.json,
+        save_path=args.save_states,
+        warnings=tuple(warnings),
+        given_run_options=given_run_options,
+    )

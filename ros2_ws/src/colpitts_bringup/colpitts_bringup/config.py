@@ -15,9 +15,11 @@ from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.scenario import Scenario
 from colpitts_foxglove.bridge_node import DEFAULT_HOST, DEFAULT_MAX_CLIENTS, DEFAULT_RATE_HZ, MAX_CLIENTS_RANGE
 from colpitts_graph.node_support import RATE_RANGE_HZ
-from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, MAX_WINDOW, lead_window_admissible
+from colpitts_graph.topics import DEFAULT_LEAD, DEFAULT_WINDOW, MAX_WINDOW, RING_NODES, lead_window_admissible
 
 LAYOUTS = ("composed", "separate")
+# ROS 2's own discovery settings (ROS_AUTOMATIC_DISCOVERY_RANGE): --discovery localhost|subnet.
+DISCOVERY_RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET"}
 # Another graph's nodes may take up to one participant re-announcement period of Fast DDS (3 s) to be
 # discovered (measured here: 0 to 3.1 s): by default the ring does not start before DISCOVERY_S have passed since
 # the launcher joined the domain (--discovery-window).
@@ -67,6 +69,14 @@ class RunConfig:
     master_x0: tuple[float, ...] | None = None
     slave_x0: tuple[float, ...] | None = None
     conditions: Conditions = IDEAL
+    # Placement (colpitts_bringup.placement): the ring nodes this launcher starts here; ``join``: a member of a run
+    # whose driver (a launcher without --join, elsewhere) has the others and drives it.
+    nodes: tuple[str, ...] = RING_NODES
+    join: bool = False
+    # A member's copy of the driver's --params document (already checked there, keys in the run's namespace).
+    params_document: dict | None = None
+    discovery: str = "localhost"
+    peers: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -99,6 +109,11 @@ class RunConfig:
         if not (is_finite_real(self.max_bag_duration) and self.max_bag_duration >= 0):
             raise ValueError(f"--max-bag-duration must be >= 0 s, got {self.max_bag_duration!r}")
         integer("--max-bag-size", self.max_bag_size, minimum=0)
+        if not self.nodes or len(set(self.nodes)) != len(self.nodes) or not set(self.nodes) <= set(RING_NODES):
+            raise ValueError(f"--nodes: each of {', '.join(RING_NODES)} at most once, got {', '.join(self.nodes)}")
+        object.__setattr__(self, "nodes", tuple(node for node in RING_NODES if node in self.nodes))
+        if self.discovery not in DISCOVERY_RANGES:
+            raise ValueError(f"--discovery must be one of {', '.join(DISCOVERY_RANGES)}, got {self.discovery!r}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:
@@ -110,6 +125,11 @@ class RunConfig:
         if self.priority is not None:
             return self.priority
         return DEFAULT_PRIORITY if self.rtf > 0 else 0
+
+    @property
+    def remote_nodes(self) -> tuple[str, ...]:
+        """The ring nodes that run on other hosts (each started there by a member: ``--join``)."""
+        return tuple(node for node in RING_NODES if node not in self.nodes)
 
     @property
     def scenario(self) -> Scenario:

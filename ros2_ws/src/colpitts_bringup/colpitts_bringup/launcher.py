@@ -32,7 +32,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG}: warning: {warning}", file=sys.stderr)
         status_line = StatusLine(sys.stdout, active=sys.stdout.isatty() and not command.as_json)
         try:
-            result = launch(command.config, save_path=command.save_path, status_line=status_line)
+            result = launch(
+                command.config,
+                save_path=command.save_path,
+                status_line=status_line,
+                given_run_options=command.given_run_options,
+            )
         except RunDirectoryError as error:
             result = LaunchResult(RUN_FAILED, error=str(error))
     except (UsageError, ValueError) as error:

@@ -14,8 +14,14 @@ supervisor asks the kernel about the node's process too (locally, ``/proc``):
   per silent spell). A loop that spins without progress (a node stuck in a busy loop) looks the same; the ring's
   stall rule (no progress in any heartbeat for ``STALL_TIMEOUT_S``) ends that run.
 
-A process the kernel does not describe here (gone, or, later, a node on another host) is hung after the hang
-timeout of silence: the process state is a local refinement of the heartbeats.
+A process the kernel does not describe here (gone) is hung after the hang timeout of silence: the process state
+is a local refinement of the heartbeats.
+
+A ring node on another host (``colpitts_bringup.placement``) is judged there, by the member launcher that started
+it, with the same rules on its own kernel's readings; a member that ends the run for it says why on the
+launchers' topic. Here, the driver names a remote node *cut off* when neither the node nor its member has been
+heard from for ``CUT_OFF_AFTER_S`` (``remote_verdict``): the link or the host is gone. A busy remote host is
+still heard from: its member's heartbeats keep coming while its node's are late, and its member's rules apply.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 STOPPED_AFTER_S = 0.5
+CUT_OFF_AFTER_S = 1.5
 DEFAULT_HANG_TIMEOUT_S = 4.0
 HANG_TIMEOUT_RANGE_S = (0.5, 3600.0)
 
@@ -113,3 +120,15 @@ class LivenessWatch:
                     f"no heartbeat from {names} for {quiet_s:.1f} s, but {who} runs: a busy machine? (not ended for it)"
                 )
         return None
+
+
+def remote_verdict(node: str, *, host: str, node_silent_s: float, member_silent_s: float | None) -> str | None:
+    """Why the run must end for the ring ``node`` on another host (``host``), or None: neither it nor its member's
+    launcher was heard from for ``CUT_OFF_AFTER_S`` (``member_silent_s`` None: no member was ever heard from)."""
+    quiet_s = node_silent_s if member_silent_s is None else min(node_silent_s, member_silent_s)
+    if quiet_s < CUT_OFF_AFTER_S:
+        return None
+    return (
+        f"node {node} on {host or 'another host'}: no heartbeat from it nor from the launcher that started it for "
+        f"{quiet_s:.1f} s: cut off, or its host is down"
+    )

@@ -17,7 +17,7 @@ import yaml
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.params_file import check_params_file, params_in_namespace
 from colpitts_bringup.processes import NodeSpec
-from colpitts_bringup.supervisor import RING_NODES, expected_endpoints
+from colpitts_bringup.supervisor import expected_endpoints
 from colpitts_graph.condition_parameters import condition_parameters
 from colpitts_graph.realtime import fifo_below
 from colpitts_graph.topics import (
@@ -78,13 +78,19 @@ def node_parameters(config: RunConfig) -> dict[str, dict]:
     return {absolute_name(node, config.namespace): {"ros__parameters": values} for node, values in by_node.items()}
 
 
+def user_parameters(config: RunConfig) -> dict | None:
+    """The user's ``--params`` document with its keys in the run's namespace (a member's: its driver's), or None."""
+    if config.params_file is None:
+        return config.params_document
+    return params_in_namespace(check_params_file(config.params_file, namespace=config.namespace), config.namespace)
+
+
 def write_parameter_files(config: RunConfig, *, log_dir: Path) -> tuple[Path, ...]:
     """The run's --params-file documents in ``log_dir``: the launcher's, then the user's ``--params`` (which
     overrides it) with its keys in the run's namespace."""
     files = [(log_dir / "parameters.yaml", node_parameters(config))]
-    if config.params_file is not None:
-        user = check_params_file(config.params_file, namespace=config.namespace)
-        files.append((log_dir / "user_parameters.yaml", params_in_namespace(user, config.namespace)))
+    if (user := user_parameters(config)) is not None:
+        files.append((log_dir / "user_parameters.yaml", user))
     for path, document in files:
         path.write_text(yaml.safe_dump(document))
     return tuple(path for path, _ in files)
@@ -96,24 +102,27 @@ def node_specs(
     params_files: Sequence[Path],
     cpus: tuple[frozenset[int], frozenset[int]] | None = None,
 ) -> list[NodeSpec]:
-    """The processes of a run: the ring (one container, or one process per node), the live view's bridge and,
-    when recording, the recorder last, all in the run's namespace. Every ring process gets ``params_files`` in
-    order and ``config.fifo_priority`` (the recorder and the bridge ``fifo_below`` it), and locks its memory with
-    ``config.lock_memory`` in real time. ``cpus``: (the ring's, the others'), ``colpitts_graph.realtime.split_cpus``;
-    None: not pinned."""
+    """The processes of a run on this host: its ring nodes (``--nodes``: one container, or one process per node)
+    and, at the run's driver, the live view's bridge and, when recording, the recorder last, all in the run's
+    namespace. Every ring process gets ``params_files`` in order and ``config.fifo_priority`` (the recorder and the
+    bridge ``fifo_below`` it), and locks its memory with ``config.lock_memory`` in real time. ``cpus``: (the
+    ring's, the others'), ``colpitts_graph.realtime.split_cpus``; None: not pinned."""
     in_namespace = namespace_arguments(config.namespace)
     ros_args = ("--ros-args", *in_namespace)
     for path in params_files:
         ros_args += ("--params-file", str(path))
+    nodes = config.nodes
     if config.layout == "composed":
-        components = tuple(NODE_PACKAGES[node][1] for node in RING_NODES)
-        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), nodes=RING_NODES)]
+        components = tuple(NODE_PACKAGES[node][1] for node in nodes)
+        specs = [NodeSpec(CONTAINER, "colpitts_graph.container", (*components, *ros_args), nodes=nodes)]
     else:
-        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, nodes=(node,)) for node in RING_NODES]
+        specs = [NodeSpec(node, NODE_PACKAGES[node][0], ros_args, nodes=(node,)) for node in nodes]
     ring_cpus, other_cpus = cpus or (frozenset(), frozenset())
     others_priority = fifo_below(config.fifo_priority, 2)
     lock = config.lock_memory and config.rtf > 0
     specs = [replace(spec, fifo_priority=config.fifo_priority, cpus=ring_cpus, lock_memory=lock) for spec in specs]
+    if config.join:  # the recorder and the live view are the driver's
+        return specs
     if config.foxglove_port is not None:
         bridge_parameters = {
             "port": config.foxglove_port,

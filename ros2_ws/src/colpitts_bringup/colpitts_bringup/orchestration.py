@@ -24,6 +24,7 @@ import json
 import math
 import os
 import signal
+import socket
 import sys
 import time
 from collections import Counter
@@ -36,9 +37,20 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool, Trigger
 
 from colpitts_bringup.config import RunConfig
-from colpitts_bringup.liveness import LivenessWatch, WatchedProcess
+from colpitts_bringup.liveness import LivenessWatch, WatchedProcess, remote_verdict
 from colpitts_bringup.log_transfer import LogTransfer
-from colpitts_bringup.node_arguments import node_specs, write_parameter_files
+from colpitts_bringup.node_arguments import node_specs, user_parameters, write_parameter_files
+from colpitts_bringup.placement import (
+    DONE,
+    DRIVER,
+    FAILED,
+    MEMBER,
+    RUNNING,
+    SHORT_NAMES,
+    LauncherState,
+    discovery_environment,
+    settings_message,
+)
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_dir import full_disk_note, run_directory
 from colpitts_bringup.run_logs import IncompleteLogError, RunLogs, expected_records
@@ -145,7 +157,9 @@ class RunDriver:
         self._connected = False  # set once connection_gap() is None
         self._watching = False  # set once the discovery window is over: the run's own endpoints are known
         self.discovery_end = discovery_end
+        # The run's own nodes: its processes' here, and the ring nodes its members start on other hosts.
         self._own_nodes = {SUPERVISOR_NODE, *(name for process in processes for name in process.spec.nodes)}
+        self._own_nodes |= set(config.remote_nodes)
         self.liveness = LivenessWatch(
             [
                 WatchedProcess(p.spec.label, p.popen.pid, p.spec.nodes)
@@ -220,13 +234,52 @@ class RunDriver:
         and goes on."""
         now = time.monotonic()
         silent_for = {name: now - beat.received for name, beat in self.node.heartbeats.items()}
-        verdict = self.liveness.check(now=now, silent_for=silent_for)
+        verdict = self.liveness.check(now=now, silent_for=silent_for) or self.remote_failure(now=now)
         for warning in self.liveness.warnings:
             self.status_line.clear()
             print(f"colpitts_bringup: warning: {warning}", file=sys.stderr, flush=True)
         self.liveness.warnings.clear()
         if verdict is not None:
             raise RunError(verdict)
+
+    def members(self) -> dict[str, tuple[str, object]]:
+        """remote ring node -> (its member's name, its member's latest status) for the members heard from."""
+        found = {}
+        for name, beat in self.node.launchers.items():
+            if beat.values.get("role") == MEMBER:
+                for node in beat.values.get("nodes", "").split(","):
+                    if node in self.config.remote_nodes:
+                        found[node] = (name, beat)
+        return found
+
+    def remote_failure(self, *, now: float) -> str | None:
+        """Why the run must end for a node on another host: its member ended the run (and says why), or neither the
+        node nor its member was heard from lately (``liveness.remote_verdict``); or None."""
+        members = self.members()
+        for node in self.config.remote_nodes:
+            member = members.get(node)
+            if member is not None and member[1].message.startswith(FAILED):
+                name, beat = member
+                return f"the member {name} on {beat.host} ended the run: {beat.message.removeprefix(FAILED + ': ')}"
+            heartbeat = self.node.heartbeats[node]
+            verdict = remote_verdict(
+                node,
+                host=heartbeat.host,
+                node_silent_s=now - heartbeat.received,
+                member_silent_s=None if member is None else now - member[1].received,
+            )
+            if verdict is not None:
+                return verdict
+        return None
+
+    def connection_gap(self) -> str | None:
+        """What the run still waits for (``SupervisorNode.connection_gap``), with how to start the nodes that run
+        on other hosts, or None."""
+        gap = self.node.connection_gap()
+        if gap is None or not self.config.remote_nodes:
+            return gap
+        elsewhere = ",".join(SHORT_NAMES[node] for node in self.config.remote_nodes)
+        return f"{gap} (not started here: start them on their host with --join --nodes {elsewhere})"
 
     def call(self, client, request, *, timeout_s: float = SERVICE_TIMEOUT_S):
         """Call a service and wait for the response while watching the processes."""
@@ -264,7 +317,7 @@ class RunDriver:
         self.spin_until(
             lambda: node.connection_gap() is None,
             timeout_s=CONNECT_TIMEOUT_S,
-            what=lambda: f"graph not connected: {node.connection_gap()}",
+            what=lambda: f"graph not connected: {self.connection_gap()}",
         )
         self._connected = True  # every node's heartbeat has come: from now on a silent node is a frozen one
         # Until the discovery window is over, another graph may still show up; its services would answer this
@@ -432,8 +485,16 @@ def realtime_record(observed: dict[str, Observed], not_applied: list[str]) -> di
     return {"processes": processes, "not_applied": not_applied}
 
 
-def launch(config: RunConfig, *, save_path: str | None = None, status_line: StatusLine | None = None) -> LaunchResult:
-    """Run the graph once; a run that diverged fails with its summary and the step where it diverged.
+def launch(
+    config: RunConfig,
+    *,
+    save_path: str | None = None,
+    status_line: StatusLine | None = None,
+    given_run_options: dict[str, object] | None = None,
+) -> LaunchResult:
+    """Run the graph once, as its driver (or, with ``config.join``, as a member: ``colpitts_bringup.member``, which
+    checks ``given_run_options`` against the driver's); a run that diverged fails with its summary and the step
+    where it diverged.
 
     In real time the ring runs under SCHED_FIFO at ``config.fifo_priority``, the launcher, recorder and bridge
     below it (``fifo_below``); with
@@ -452,7 +513,12 @@ def launch(config: RunConfig, *, save_path: str | None = None, status_line: Stat
     launcher_priority = fifo_below(config.fifo_priority, 1)
     with this_thread(fifo_priority=launcher_priority, cpus=cpus[1] if cpus else frozenset()) as refused:
         return _launch(
-            config, save_path=save_path, status_line=status_line, cpus=cpus, not_applied=not_applied + refused
+            config,
+            save_path=save_path,
+            status_line=status_line,
+            cpus=cpus,
+            not_applied=not_applied + refused,
+            given_run_options=given_run_options,
         )
 
 
@@ -463,8 +529,15 @@ def _launch(
     status_line: StatusLine | None,
     cpus: tuple[frozenset[int], frozenset[int]] | None,
     not_applied: list[str],
+    given_run_options: dict[str, object] | None = None,
 ) -> LaunchResult:
     status_line = status_line or StatusLine(sys.stdout, active=False)
+    os.environ.update(discovery_environment(config))  # the launcher's and its processes' (they inherit it)
+    if config.join:
+        from colpitts_bringup.member import launch_member  # here: member imports this module
+
+        return launch_member(config, given=given_run_options or {}, cpus=cpus)
+    state = LauncherState(DRIVER, config.nodes)
     with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -472,6 +545,7 @@ def _launch(
             recording=config.record_dir is not None,
             viewing=config.foxglove_port is not None,
             namespace=config.namespace,
+            status=state.status,
         )
         logs = _run_logs(config, node, log_dir=log_dir, save_states=save_path is not None)
         discovery_end = time.monotonic() + config.discovery_window_s
@@ -481,6 +555,13 @@ def _launch(
             node.destroy_node()
             rclpy.try_shutdown()
             return LaunchResult(USAGE_ERROR, error=str(error))
+        # Only now, with no other graph here: a member that joins starts its nodes as the run's own.
+        node.publish_settings(
+            settings_message(
+                config, params_document=user_parameters(config), host=socket.gethostname(), pid=os.getpid()
+            )
+        )
+        state.state = RUNNING
         processes = [NodeProcess(spec) for spec in node_specs(config, params_files=params_files, cpus=cpus)]
         not_applied += [f"{p.spec.label}: {why}" for p in processes for why in p.refused]
         ring = [p for p in processes if p.name != RECORDER_NODE]
@@ -504,8 +585,16 @@ def _launch(
             status, error = 130, "interrupted"
         finally:
             status_line.clear()
+            # The members end with the run: as soon as they hear it is over (and within DRIVER_LOST_S of silence).
+            if status == 0:
+                state.state = DONE
+            else:
+                state.fail(error or "stopped")
+            node.launcher_beat.publish()
             stopped = stop(ring)
             stopped.update(stop(recorder, grace_s=30.0))
+            node.launcher_beat.publish()
+            node.launcher_beat.flush(1.0)
             driver.spinner.close()
             node.destroy_node()
             rclpy.try_shutdown()
@@ -520,6 +609,7 @@ def _launch(
             )
             return LaunchResult(RUN_FAILED, error=ended)
         scenario = config.scenario
+        placed = {absolute_name(name, config.namespace): beat.host for name, beat in node.heartbeats.items()}
         try:
             facts, stats = logs.finish()
         except IncompleteLogError as incomplete:
@@ -527,6 +617,7 @@ def _launch(
         bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
         summary = summarize(facts, stats=stats, layout=config.layout, bag=bag)
         summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
+        summary["nodes"] = placed
         summary["enable_response"] = driver.enable_message
         summary["realtime"] = realtime_record(driver.realtime, not_applied)
         if save_path is not None:  # from the run's directory, where the states were kept as they came

@@ -135,6 +135,10 @@ def describe_setup(setup: dict) -> str:
 
 def format_text(summary: dict) -> str:
     """The summary as a few human-readable lines."""
+    if summary.get("role") == "member":  # colpitts_bringup.member: the run's summary is its driver's
+        return (
+            f"member: ran {', '.join(summary['nodes'])} here; the run's summary is its driver's ({summary['driver']})"
+        )
     lines = [
         f"layout             {summary['layout']}",
         f"steps              {summary['steps']} (h = {summary['dt']} s)",
@@ -153,6 +157,10 @@ def format_text(summary: dict) -> str:
     realtime = summary.get("realtime", {"processes": {}, "not_applied": []})
     lines += [f"real-time setup    {label}: {describe_setup(setup)}" for label, setup in realtime["processes"].items()]
     lines += [f"not applied        {why}" for why in realtime["not_applied"]]
+    if summary.get("nodes"):
+        lines.append("nodes              " + ", ".join(f"{node} on {host}" for node, host in summary["nodes"].items()))
+    if summary.get("note"):
+        lines.append(f"note               {summary['note']}")
     lines += [
         f"gains from step {g['step']:<8} k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, k3 = {g['k3']:.6g}"
         for g in summary["gains"]

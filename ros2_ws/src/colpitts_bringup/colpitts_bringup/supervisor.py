@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -18,8 +19,11 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import HistoryPolicy, QoSProfile
+from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from colpitts_graph.heartbeat import Heartbeat as HeartbeatPublisher
+from colpitts_graph.heartbeat import Status
 from colpitts_graph.identity import ForeignPublisher, PublisherIdentity, graph_publishers
 from colpitts_graph.parameter_service import RingParameterService
 from colpitts_graph.topics import (
@@ -30,6 +34,7 @@ from colpitts_graph.topics import (
     DIAGNOSTICS_TOPIC,
     ENABLE_SERVICE,
     FOXGLOVE_NODE,
+    LAUNCHERS_TOPIC,
     MASTER_NODE,
     MASTER_START_SERVICE,
     MASTER_STATE_TOPIC,
@@ -39,6 +44,7 @@ from colpitts_graph.topics import (
     RING_NODES,
     RUN_PARAMETERS_QOS,
     RUN_PARAMETERS_TOPIC,
+    RUN_SETTINGS_TOPIC,
     SLAVE_NODE,
     SLAVE_START_SERVICE,
     SLAVE_STATE_TOPIC,
@@ -83,11 +89,13 @@ def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, t
 
 @dataclass(frozen=True)
 class Heartbeat:
-    """The latest heartbeat of one node: when it came (time.monotonic()), its message and values."""
+    """The latest heartbeat of one node (or launcher): when it came (time.monotonic()), its message and values, and
+    the host it came from."""
 
     received: float
     message: str
     values: dict[str, str]
+    host: str = ""
 
     @property
     def step(self) -> int:
@@ -95,14 +103,22 @@ class Heartbeat:
 
 
 class SupervisorNode(Node):
-    """Follows the ring nodes' heartbeats and drives the run through their services."""
+    """Follows the ring nodes' heartbeats and drives the run through their services; states its launcher's
+    state on the launchers' topic (``status``) and hears the other launchers of the run
+    (``colpitts_bringup.placement``). A member's launcher runs one under its own ``name``, to follow the run."""
 
-    def __init__(self, *, recording: bool, viewing: bool = False, namespace: str = "/") -> None:
+    def __init__(
+        self,
+        *,
+        recording: bool,
+        viewing: bool = False,
+        namespace: str = "/",
+        name: str = SUPERVISOR_NODE,
+        status: Callable[[], Status] | None = None,
+    ) -> None:
         # In the graph's namespace, with its clock: the relative names resolve to this graph's topics and services.
         # rclpy's parameter services, but a dump loads back cleanly (``colpitts_graph.parameter_service``).
-        super().__init__(
-            SUPERVISOR_NODE, cli_args=["--ros-args", *namespace_arguments(namespace)], start_parameter_services=False
-        )
+        super().__init__(name, cli_args=["--ros-args", *namespace_arguments(namespace)], start_parameter_services=False)
         self._parameter_service = RingParameterService(self)
         self._endpoints = expected_endpoints(recording=recording, viewing=viewing)
         self.heartbeats: dict[str, Heartbeat] = {}
@@ -123,6 +139,35 @@ class SupervisorNode(Node):
         self.slave_start = self.create_client(Trigger, service(SLAVE_START_SERVICE))
         self.enable = self.create_client(SetBool, service(ENABLE_SERVICE))
         self.recorder_counts = self.create_client(Trigger, service(RECORDER_COUNTS_SERVICE)) if recording else None
+        # The run's launchers (placement): the latest status of each, by node name; the driver's run settings.
+        self.launchers: dict[str, Heartbeat] = {}
+        self.create_subscription(DiagnosticArray, LAUNCHERS_TOPIC, self.on_launchers, DIAGNOSTICS_QOS)
+        self.launcher_beat = HeartbeatPublisher(self, status, topic=LAUNCHERS_TOPIC) if status is not None else None
+        self.settings: str | None = None
+        self._settings_publisher = None
+        if name != SUPERVISOR_NODE:
+            self.create_subscription(String, RUN_SETTINGS_TOPIC, self.on_settings, RUN_PARAMETERS_QOS)
+
+    def publish_settings(self, text: str) -> None:
+        """Latch the run's settings (``placement.settings_message``) for its members."""
+        self._settings_publisher = self.create_publisher(String, RUN_SETTINGS_TOPIC, RUN_PARAMETERS_QOS)
+        self._settings_publisher.publish(String(data=text))
+
+    def on_settings(self, msg: String) -> None:
+        self.settings = msg.data
+
+    def settings_publishers(self) -> list[str]:
+        """The full names of the nodes publishing run settings in this namespace (the driver's supervisor only)."""
+        return [
+            absolute_name(info.node_name, info.node_namespace)
+            for info in self.get_publishers_info_by_topic(self.resolve_topic_name(RUN_SETTINGS_TOPIC))
+        ]
+
+    def on_launchers(self, msg: DiagnosticArray) -> None:
+        now = time.monotonic()
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            self.launchers[status.name] = Heartbeat(now, status.message, values, status.hardware_id)
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         # A message does not say which publisher sent it: while anything besides the ring's own heartbeat
@@ -133,7 +178,8 @@ class SupervisorNode(Node):
         for status in msg.status:
             name = self._names.get(status.name)
             if name is not None:
-                self.heartbeats[name] = Heartbeat(now, status.message, {kv.key: kv.value for kv in status.values})
+                values = {kv.key: kv.value for kv in status.values}
+                self.heartbeats[name] = Heartbeat(now, status.message, values, status.hardware_id)
 
     def on_run_parameters(self, msg: ParameterEvent) -> None:
         name = self._names.get(msg.node)

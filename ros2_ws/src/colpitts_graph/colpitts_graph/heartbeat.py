@@ -15,6 +15,7 @@ import socket
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from colpitts_graph.node_support import steady_timer
@@ -27,11 +28,12 @@ Status = tuple[bytes, str, dict[str, object]]
 
 
 class Heartbeat:
-    """Publishes ``status()`` of ``node`` on /diagnostics every ``HEARTBEAT_PERIOD_S`` s, and on ``publish()``."""
+    """Publishes ``status()`` of ``node`` on ``topic`` (/diagnostics) every ``HEARTBEAT_PERIOD_S`` s, and on
+    ``publish()``."""
 
-    def __init__(self, node: Node, status: Callable[[], Status]) -> None:
+    def __init__(self, node: Node, status: Callable[[], Status], *, topic: str = DIAGNOSTICS_TOPIC) -> None:
         self._node, self._status = node, status
-        self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS)
+        self._publisher = node.create_publisher(DiagnosticArray, topic, DIAGNOSTICS_QOS)
         self._name = node.get_fully_qualified_name()
         self._hardware_id = socket.gethostname()
         steady_timer(node, HEARTBEAT_PERIOD_S, self.publish)
@@ -51,3 +53,7 @@ class Heartbeat:
             )
         ]
         self._publisher.publish(msg)
+
+    def flush(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` until every subscriber acknowledged what was published (before the node goes)."""
+        return self._publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))

@@ -43,6 +43,10 @@ PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
 # Each node's parameters as it started (published by node_support.spin_nodes: the ring's nodes, the live view).
 RUN_PARAMETERS_TOPIC = "run_parameters"
+# The launchers' own (colpitts_bringup.placement): a run's settings as its driver latches them for its members
+# (std_msgs/String, JSON), and each launcher's state (DiagnosticArray, as the heartbeats).
+RUN_SETTINGS_TOPIC = "run_settings"
+LAUNCHERS_TOPIC = "launchers"
 
 # Services (relative, like the topics).
 ENABLE_SERVICE = f"{CONTROLLER_NODE}/enable"  # std_srvs/srv/SetBool
