@@ -255,6 +255,10 @@ class RunDriver:
     def remote_failure(self, *, now: float) -> str | None:
         """Why the run must end for a node on another host: its member ended the run (and says why), or neither the
         node nor its member was heard from lately (``liveness.remote_verdict``); or None."""
+        if not self.config.remote_nodes:
+            return None
+        self.spinner.spin_once(0.0)  # what came while this loop was busy: silence is judged on what was sent
+        now = time.monotonic()
         members = self.members()
         for node in self.config.remote_nodes:
             member = members.get(node)

@@ -20,6 +20,7 @@ The nodes do not know where the others are: DDS connects them (``--discovery``, 
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import ipaddress
 import json
@@ -77,25 +78,27 @@ _HOST = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9.-]*[A-Za-z0-9])?$")
 
 
 def parse_nodes(text: str) -> tuple[str, ...]:
-    """``--nodes master,slave``: the ring nodes' full names, in the ring's order; ValueError naming a bad one."""
+    """``--nodes master,slave`` (argparse type): the ring nodes' names, in the ring's order; ArgumentTypeError
+    naming a bad one."""
     names = [part.strip() for part in text.split(",")]
     unknown = [name for name in names if name not in NODE_CHOICES]
-    if unknown or not names:
-        raise ValueError(f"--nodes: {', '.join(unknown) or text!r}: choose from {', '.join(NODE_CHOICES)}")
+    if unknown:
+        raise argparse.ArgumentTypeError(f"{', '.join(map(repr, unknown))}: choose from {', '.join(NODE_CHOICES)}")
     if len(set(names)) != len(names):
-        raise ValueError(f"--nodes: {text!r} names a node twice")
+        raise argparse.ArgumentTypeError(f"{text!r} names a node twice")
     return tuple(node for node in RING_NODES if SHORT_NAMES[node] in names)
 
 
 def parse_peers(text: str) -> tuple[str, ...]:
-    """``--peers ADDR[,ADDR...]``: addresses or host names for ROS_STATIC_PEERS; ValueError naming a bad one."""
+    """``--peers ADDR[,ADDR...]`` (argparse type): addresses or host names for ROS_STATIC_PEERS;
+    ArgumentTypeError naming a bad one."""
     peers = tuple(part.strip() for part in text.split(","))
     for peer in peers:
         try:
             ipaddress.ip_address(peer)
         except ValueError:
             if not _HOST.match(peer):
-                raise ValueError(f"--peers: {peer!r} is not an IP address or a host name") from None
+                raise argparse.ArgumentTypeError(f"{peer!r} is not an IP address or a host name") from None
     return peers
 
 
