@@ -27,6 +27,16 @@ run of a pinned reference commit (``REFERENCE_COMMIT``, or
 over this tree's build (the message package is the same), so that the machine's
 load of the moment weighs on both alike. Compare a row with the "ref" row below
 it, not with another session's.
+
+The "split" rows run one graph over two hosts (``tests/netns.py``: two network
+namespaces joined by a veth pair, root only): the master on A, a member
+(``--join --nodes master``), the slave and the controller on B, the driver,
+recording. Beside each, the same run on one host (separate layout, recording).
+Their figures come from the bag, the same way for both (``bag_figures``: the
+messages' publish stamps, one kernel clock for both namespaces here): steps/s
+over M_0 published -> S_N published, latency M_k -> S_{k+1}, a step late when
+S_{k+1} came after M_0's stamp + (k + 1) h (M_0 is released at the run's t0).
+(The split run's own summary has the figures too, from the master's clock.)
 """
 
 from __future__ import annotations
@@ -70,6 +80,15 @@ RUNS = [
     # The baseline's lead (2), to tell the lead's share from the rest.
     ("composed, 1 kHz, 20 s, lead 2", ["--layout", "composed", *REAL_TIME_20, "--lead", "2"], "-"),
     ("separate, 1 kHz, 20 s, lead 2", ["--layout", "separate", *REAL_TIME_20, "--lead", "2"], "-"),
+]
+# One run over two hosts (network namespaces) against the same run on one host, figures from the bag of each.
+SPLIT_RUNS = [
+    ("one host, separate, as fast as possible", AFAP, "-"),
+    ("split A|B, as fast as possible", AFAP, ">= 0.8x one host"),
+    ("one host, separate, 1 kHz, 20 s, d = 0", REAL_TIME_20, "-"),
+    ("split A|B, 1 kHz, 20 s, d = 0", REAL_TIME_20, "report"),
+    ("one host, separate, 1 kHz, 20 s, d = 2", [*REAL_TIME_20, "--delay-steps", "2"], "-"),
+    ("split A|B, 1 kHz, 20 s, d = 2", [*REAL_TIME_20, "--delay-steps", "2"], "late <= one host's"),
 ]
 
 
@@ -147,6 +166,81 @@ def wake_jitter(*, seconds: float = 3.0, period: float = 1e-3) -> tuple[float, f
     return 1e3 * lateness[-1], 1e3 * p99
 
 
+def bag_figures(bag: Path, *, rtf: float) -> dict:
+    """Steps/s, late steps and latency p50/p99 (ms) of the run recorded in ``bag``, from its publish stamps."""
+    import numpy as np
+
+    from colpitts_analysis.bag import open_bag
+    from colpitts_graph.topics import MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, absolute_name
+
+    topics = {absolute_name(MASTER_STATE_TOPIC): "master", absolute_name(SLAVE_STATE_TOPIC): "slave"}
+    stamps: dict[str, dict[int, int]] = {"master": {}, "slave": {}}
+    for raw, message in open_bag(bag).decoded(list(topics)):
+        stamps[topics[raw.topic]][int(message.step)] = raw.publish_time_ns
+    n = max(stamps["slave"])
+    master = np.array([stamps["master"][k] for k in range(n)], dtype=np.int64)
+    finished = np.array([stamps["slave"][k + 1] for k in range(n)], dtype=np.int64)
+    latency_ms = (finished - master) / 1e6
+    late = None
+    if rtf > 0:
+        deadline = master[0] + (np.arange(n) + 1) * 1e6  # h = 1 ms
+        late = int(np.count_nonzero(finished > deadline))
+    return {
+        "achieved_rate_hz": n / ((finished[-1] - master[0]) / 1e9),
+        "overruns": late,
+        "steps": n,
+        "latency_ms_p50": float(np.percentile(latency_ms, 50)),
+        "latency_ms_p99": float(np.percentile(latency_ms, 99)),
+    }
+
+
+def split_launch(name: str, args: list[str], bag: Path) -> dict:
+    """``args`` as one run over two hosts (``name`` starts with "split") or on one host, separate layout,
+    recording into ``bag``; its ``bag_figures`` and wall time."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from netns import linked_hosts
+
+    command = [sys.executable, "-m", "colpitts_bringup", "--discovery-window", "0.5"]
+    started = time.perf_counter()
+    if not name.startswith("split"):
+        launch(name, ["--layout", "separate", *args, "--record", str(bag)], bag.parent)
+    else:
+        with linked_hosts(str(os.getpid()), [("a", "b", 0)]) as hosts:
+            a, b = hosts["a"], hosts["b"]
+            member = subprocess.Popen(
+                a.command([*command, "--join", "--nodes", "master", "--peers", b.address]),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            driver = subprocess.run(
+                b.command(
+                    [
+                        *command,
+                        "--nodes",
+                        "slave,controller",
+                        "--layout",
+                        "separate",
+                        "--peers",
+                        a.address,
+                        *args,
+                        "--record",
+                        str(bag),
+                        "--json",
+                    ]
+                ),
+                capture_output=True,
+                text=True,
+                timeout=900,
+                check=False,
+            )
+            _, member_err = member.communicate(timeout=60)
+            if driver.returncode != 0 or member.returncode != 0:
+                raise RuntimeError(f"{name}: failed: {driver.stderr[-1500:]} {member_err[-500:]}")
+    rtf = float(args[args.index("--rtf") + 1])
+    return bag_figures(bag, rtf=rtf) | {"launcher_wall_s": time.perf_counter() - started}
+
+
 def _cell(value: object, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
@@ -168,6 +262,19 @@ def main() -> None:
             for row_name, row_args, row_target, tree in rows:
                 _measure_row(row_name, row_args, row_target, Path(tmp), reference=tree)
 
+        if os.geteuid() != 0:
+            print("split rows: not run (they need root for ip netns)")
+            return
+        rates: dict[str, float] = {}
+        for name, args, target in SPLIT_RUNS:
+            if chosen and not any(part in name for part in chosen):
+                continue
+            s = split_launch(name, args, Path(tmp) / name.replace(" ", "_").replace(",", "").replace("|", ""))
+            rates[name] = s["achieved_rate_hz"]
+            if name == "split A|B, as fast as possible" and "one host, separate, as fast as possible" in rates:
+                target += f": {s['achieved_rate_hz'] / rates['one host, separate, as fast as possible']:.2f}x"
+            _row(name, s, "-", target)
+
 
 def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, reference: Path | None) -> None:
     """One row: the machine's wake-up jitter just before a real-time run, then the run's figures."""
@@ -186,6 +293,10 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
     if s is None:
         print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
         return
+    _row(name, s, jitter, target)
+
+
+def _row(name: str, s: dict, jitter: str, target: str) -> None:
     late = s["overruns"]
     share = None if late is None else 100.0 * late / s["steps"]
     caught_up = s.get("caught_up")
@@ -194,7 +305,8 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
         f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
         f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
         f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
-        f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}"
+        f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}",
+        flush=True,
     )
 
 
