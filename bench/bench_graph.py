@@ -177,7 +177,7 @@ def bag_figures(bag: Path, *, rtf: float) -> dict:
     stamps: dict[str, dict[int, int]] = {"master": {}, "slave": {}}
     for raw, message in open_bag(bag).decoded(list(topics)):
         stamps[topics[raw.topic]][int(message.step)] = raw.publish_time_ns
-    n = max(stamps["slave"])
+    n = min(max(stamps["master"]), max(stamps["slave"]))  # steps 0..n: M_k and S_{k+1} of k < n
     master = np.array([stamps["master"][k] for k in range(n)], dtype=np.int64)
     finished = np.array([stamps["slave"][k + 1] for k in range(n)], dtype=np.int64)
     latency_ms = (finished - master) / 1e6

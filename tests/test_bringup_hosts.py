@@ -25,6 +25,7 @@ from netns import Host, NetnsUnavailableError, linked_hosts
 from node_processes import PRIVATE_DOMAIN
 
 from colpitts_analysis.bag import open_bag
+from colpitts_analysis.cli import main
 from colpitts_analysis.run import extract_run
 from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.scenario import Scenario
@@ -110,6 +111,12 @@ def test_a_split_run_equals_offline_switches_on_exactly_and_its_data_crossed_the
     assert crossed["tx_bytes"] > 2001 * 80 and crossed["rx_bytes"] > 2001 * 80, crossed
     assert crossed["tx_packets"] > 100 and crossed["rx_packets"] > 100, crossed
     assert "foreign" not in err and "Traceback" not in err + member_err
+
+
+def test_report_on_the_split_runs_bag_equals_offline(finished_split_run, capsys):
+    """What a user on two machines does next: ``report`` on the driver's bag, the offline twin re-simulated."""
+    assert main(["report", str(finished_split_run["bag"]), "--no-figures"]) == 0
+    assert "max state difference 0" in capsys.readouterr().out
 
 
 def long_split_run(hosts: dict[str, Host], tmp_path: Path) -> tuple[subprocess.Popen, subprocess.Popen, Path, Path]:
