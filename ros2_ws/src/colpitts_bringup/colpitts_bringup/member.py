@@ -43,9 +43,10 @@ from colpitts_bringup.processes import NodeProcess, describe_status, first_dead,
 from colpitts_bringup.run_dir import run_directory
 from colpitts_bringup.supervisor import SupervisorNode
 from colpitts_core.cli_support import USAGE_ERROR
+from colpitts_graph.identity import UNNAMED_GRACE_S
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import SUPERVISOR_NODE, absolute_name
+from colpitts_graph.topics import SUPERVISOR_NODE, UNKNOWN_NODE_NAME, absolute_name
 
 
 class Membership:
@@ -81,7 +82,11 @@ class Membership:
                     "one (a launcher without --join), or check --peers and --discovery"
                 )
             self.spin(DEATH_POLL_S)
-        publishers = self.node.settings_publishers()
+        naming_deadline = time.monotonic() + UNNAMED_GRACE_S  # the middleware names an endpoint a moment after
+        while UNKNOWN_NODE_NAME in "".join(publishers := self.node.settings_publishers()):
+            if time.monotonic() > naming_deadline:
+                break
+            self.spin(DEATH_POLL_S)
         if publishers != [self.driver_name]:
             raise RunError(
                 f"run_settings from {', '.join(publishers)}: only the driver {self.driver_name} may send them"
