@@ -24,6 +24,7 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
+from colpitts_core.adaptive import adaptive_input, feedforward_coefficients, identifier_update
 from colpitts_core.checks import integer
 from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input_given, law_coefficients
@@ -68,6 +69,7 @@ def _tss_kernel(
     slave_params,
     law_params,
     delays,
+    adaptation_gains,
     enable_step,
     final_step,
     h,
@@ -76,7 +78,9 @@ def _tss_kernel(
     # TSS (S, C) of candidates (k1, k3) under C conditions, and the part of it from final_step on (S, C);
     # condition c has the master trajectory masters[master_of[c]], the noise noises[noise_of[c]] of steps
     # enable_step.. (none if noise_of[c] < 0), the slave's initial state and parameters, the law's parameters
-    # (a, b, c, d, e) and its delay in steps.
+    # (a, b, c, d, e), its delay in steps and its law: the paper's if adaptation_gains[c] < 0, else the adaptive law
+    # with that gain (which updates its estimates from the input applied over the last step, ring[computed] before
+    # it is overwritten, and so always goes through the ring).
     # Candidates are the inner loops (structure of arrays), so that LLVM vectorises them; (condition, block of
     # candidates) tasks run on the cores. What would keep LLVM from vectorising stays out of those loops: the noise
     # branch is taken once per step (the final window's is the same for every candidate of a step), and the inputs
@@ -129,13 +133,66 @@ def _tss_kernel(
         total = np.zeros(m)
         # Summed on its own, not as a difference of totals: a converged error's tail is far below total's ulp.
         final = np.zeros(m)
+        gamma = adaptation_gains[cond]
+        adaptive = gamma >= 0.0
+        # The adaptive law's state: its estimates (a, b, c, d) and the last measured slave state; and its weights.
+        n_adaptive = m if adaptive else 0
+        a_hat = np.full(n_adaptive, law[0])
+        b_hat = np.full(n_adaptive, law[1])
+        c_hat = np.full(n_adaptive, law[2])
+        d_hat = np.full(n_adaptive, law[3])
+        x_prev = np.empty(n_adaptive)
+        y_prev = np.empty(n_adaptive)
+        z_prev = np.empty(n_adaptive)
+        g2 = np.empty(n_adaptive)
+        g3 = np.empty(n_adaptive)
+        for j in range(n_adaptive):
+            g2[j], g3[j] = feedforward_coefficients(gain1[j], gain3[j], (c_w2[j], c_e3[j]), law[1], law[3])
         # Without delay and noise (the tuner's loop) the input is applied as it is computed: one loop, no ring.
-        direct = ring_size == 1 and not noisy
+        direct = ring_size == 1 and not noisy and not adaptive
         for k in range(enable_step, n_steps):
             i = k - enable_step
             xm, ym, zm = master[k, 0], master[k, 1], master[k, 2]
             xn, yn, zn = master[k + 1, 0], master[k + 1, 1], master[k + 1, 2]
             in_final = k >= final_step
+            computed = i % ring_size
+            applied = (i + 1) % ring_size  # computed at step k - delay (the same row without delay)
+            if adaptive:
+                nx, ny, nz = 0.0, 0.0, 0.0
+                if noisy:
+                    noise = noises[noise_of[cond], i]
+                    xm, ym, zm = xm + noise[0], ym + noise[1], zm + noise[2]
+                    nx, ny, nz = noise[3], noise[4], noise[5]
+                for j in range(m):
+                    sx, sy, sz = xs[j] + nx, ys[j] + ny, zs[j] + nz
+                    estimates = (a_hat[j], b_hat[j], c_hat[j], d_hat[j])
+                    if i > 0:
+                        estimates = identifier_update(
+                            x_prev[j], y_prev[j], z_prev[j], ring[computed, j], sx, sy, sz, estimates, gamma, h, law[4]
+                        )
+                        a_hat[j], b_hat[j], c_hat[j], d_hat[j] = estimates
+                    x_prev[j], y_prev[j], z_prev[j] = sx, sy, sz
+                    ring[computed, j] = adaptive_input(
+                        xm,
+                        ym,
+                        zm,
+                        sx,
+                        sy,
+                        sz,
+                        gain1[j],
+                        gain3[j],
+                        (c_w2[j], c_e3[j]),
+                        (g2[j], g3[j]),
+                        estimates,
+                        law,
+                        h,
+                    )
+                for j in range(m):
+                    term = _step_candidate(j, ring[applied, j], xn, yn, zn, xs, ys, zs, q_prev, h, slave)
+                    total[j] += term
+                    if in_final:
+                        final[j] += term
+                continue
             if direct:
                 for j in range(m):
                     u = control_input_given(
@@ -146,7 +203,6 @@ def _tss_kernel(
                     if in_final:
                         final[j] += term
                 continue
-            computed = i % ring_size
             if noisy:
                 noise = noises[noise_of[cond], i]
                 xm, ym, zm = xm + noise[0], ym + noise[1], zm + noise[2]
@@ -160,7 +216,6 @@ def _tss_kernel(
                     ring[computed, j] = control_input_given(
                         xm, ym, zm, xs[j], ys[j], zs[j], gain1[j], gain3[j], (c_w2[j], c_e3[j]), law
                     )
-            applied = (i + 1) % ring_size  # computed at step k - delay (the same row without delay)
             for j in range(m):
                 term = _step_candidate(j, ring[applied, j], xn, yn, zn, xs, ys, zs, q_prev, h, slave)
                 total[j] += term
@@ -279,6 +334,10 @@ class ConditionsEvaluator:
         self._slave_params = np.array([s.slave_params.as_tuple() for s in self.scenarios])
         self._law_params = np.array([s.params.as_tuple() for s in self.scenarios])
         self._delays = np.array([s.conditions.delay_steps for s in self.scenarios])
+        # The kernel's code of the law: -1 for the paper's, the adaptation gain (>= 0) for the adaptive law.
+        self._adaptation_gains = np.array(
+            [s.law.adaptation_gain if s.law.is_adaptive else -1.0 for s in self.scenarios], dtype=float
+        )
         self.nfev = 0
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:
@@ -314,6 +373,7 @@ class ConditionsEvaluator:
             self._slave_params,
             self._law_params,
             self._delays,
+            self._adaptation_gains,
             self.scenarios[0].enable_step,
             final_step,
             self.scenarios[0].dt,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from colpitts_core.adaptive import PAPER_LAW, Law
 from colpitts_core.checks import finite_real
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS, SLAVE_X0, ColpittsParams
@@ -33,7 +34,8 @@ class Scenario:
     ``enable_step`` on (U = 0 before it): 0 for tuning, 20 s / dt for the
     figure-5 scenario. ``params`` are the master's, which the law uses too (the
     nominal parameters); ``conditions`` are the loop's delay, slave mismatch and
-    measurement noise (``colpitts_core.conditions``; default: the ideal loop).
+    measurement noise (``colpitts_core.conditions``; default: the ideal loop); ``law`` is the control law that
+    closes the loop (``colpitts_core.adaptive``; default: the paper's).
     """
 
     dt: float = 1e-3
@@ -43,6 +45,7 @@ class Scenario:
     slave_x0: tuple[float, float, float] = SLAVE_X0
     params: ColpittsParams = PAPER_PARAMS
     conditions: Conditions = IDEAL
+    law: Law = PAPER_LAW
 
     def __post_init__(self) -> None:
         dt = _finite("dt", self.dt)
@@ -65,6 +68,8 @@ class Scenario:
             object.__setattr__(self, name, value)
         if not isinstance(self.conditions, Conditions):
             raise InvalidScenarioError(f"conditions must be Conditions, got {type(self.conditions).__name__}")
+        if not isinstance(self.law, Law):
+            raise InvalidScenarioError(f"law must be Law, got {type(self.law).__name__}")
         if not self.conditions.delay_steps < self.n_steps:
             raise InvalidScenarioError(
                 f"delay_steps = {self.conditions.delay_steps} must be < n_steps = {self.n_steps}: "

@@ -9,6 +9,10 @@ Under the scenario's conditions (``colpitts_core.conditions``) the law sees the
 measured states M~_j = M_j + noise[j, :3], S~_j = S_j + noise[j, 3:] (nothing is
 added without noise), U_k = law(M~_{k-d}, S~_{k-d}) once k - d >= k_on with the
 nominal parameters, and the slave is advanced with its own parameters.
+
+Under the adaptive law (``Scenario.law``, ``colpitts_core.adaptive``) the law at step k first updates its estimates
+from the slave's last step (the measured S~_{k-d-1} advanced with the input U_{k-d-1} applied over it, against
+S~_{k-d}; from its second active step on), then computes U_k with them.
 """
 
 from __future__ import annotations
@@ -18,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from colpitts_core.adaptive import adaptive_input, feedforward_coefficients, identifier_update
 from colpitts_core.conditions import NOISE_BLOCK, measurement_noise
-from colpitts_core.control import control_input
+from colpitts_core.control import control_input, law_coefficients
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -28,7 +33,11 @@ from colpitts_core.stepper import rk4_step
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A simulated run: ``t`` (N+1,), ``master`` and ``slave`` (N+1, 3), ``u`` (N,)."""
+    """A simulated run: ``t`` (N+1,), ``master`` and ``slave`` (N+1, 3), ``u`` (N,), ``estimates`` (N, 4).
+
+    ``estimates[k]`` are the (a, b, c, d) the law used at step k: the nominal parameters under the paper's law and
+    before the adaptive law acts.
+    """
 
     scenario: Scenario
     gains: Gains
@@ -36,6 +45,7 @@ class Trajectory:
     master: np.ndarray
     slave: np.ndarray
     u: np.ndarray
+    estimates: np.ndarray
 
     @property
     def error(self) -> np.ndarray:
@@ -57,6 +67,13 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     conditions = scenario.conditions
     n, h, k_on, delay = scenario.n_steps, scenario.dt, scenario.enable_step, conditions.delay_steps
     noisy = conditions.noise_std > 0.0
+    law = scenario.law
+    if law.is_adaptive:
+        coefficients = law_coefficients(gains.k1, params[1], params[3])
+        feedforward = feedforward_coefficients(gains.k1, gains.k3, coefficients, params[1], params[3])
+    theta = params[:4]
+    previous: tuple[float, float, float] | None = None  # the adaptive law's last measured slave state
+    estimates = np.empty((n, 4))
     noise: list[list[float]] = []
     master = np.empty((n + 1, 3))
     slave = np.empty((n + 1, 3))
@@ -78,10 +95,21 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
                 ).tolist()
             states = tuple(s + w for s, w in zip(states, noise[k % NOISE_BLOCK]))
         measured.append(states)
-        if k - delay >= k_on:
+        if k - delay >= k_on and law.is_adaptive:
+            current = measured[0][3:]
+            if previous is not None:
+                theta = identifier_update(
+                    *previous, u[k - delay - 1], *current, theta, law.adaptation_gain, h, params[4]
+                )
+            previous = current
+            u[k] = adaptive_input(*measured[0], gains.k1, gains.k3, coefficients, feedforward, theta, params, h)
+        elif k - delay >= k_on:
             u[k] = control_input(*measured[0], gains.k1, gains.k3, params)
+        estimates[k] = theta
         xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, params)
         xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, slave_params)
         master[k + 1] = xm, ym, zm
         slave[k + 1] = xs, ys, zs
-    return Trajectory(scenario=scenario, gains=gains, t=np.arange(n + 1) * h, master=master, slave=slave, u=u)
+    return Trajectory(
+        scenario=scenario, gains=gains, t=np.arange(n + 1) * h, master=master, slave=slave, u=u, estimates=estimates
+    )
