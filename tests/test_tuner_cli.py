@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from colpitts_core.adaptive import Law, adaptive_law
 from colpitts_core.batch import BatchEvaluator
 from colpitts_core.conditions import Conditions
 from colpitts_core.gains import PAPER_GAINS, Gains
@@ -177,7 +178,13 @@ def test_robustness_writes_a_table_json_and_figures_that_agree(capsys, tmp_path)
     for name in ("delay.png", "mismatch.png", "margin.png"):
         assert (tmp_path / "study" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     gain_sets = results["gain_sets"]
-    assert list(gain_sets) == ["paper", "nominal", "robust"]
+    assert list(gain_sets) == ["paper", "nominal", "robust", "adaptive"]
+    # The fourth row: the nominal SSO gains under the adaptive law (docs/adaptive-law.md).
+    assert (gain_sets["adaptive"]["k1"], gain_sets["adaptive"]["k3"]) == (
+        gain_sets["nominal"]["k1"],
+        gain_sets["nominal"]["k3"],
+    )
+    assert results["setup"]["adaptive_law"] == adaptive_law().record()
     assert (gain_sets["paper"]["k1"], gain_sets["paper"]["k3"]) == (PAPER_GAINS.k1, PAPER_GAINS.k3)
     assert gain_sets["paper"]["tuning"] is None
     # The tuned gains are those of lone tune runs with the same options.
@@ -187,22 +194,34 @@ def test_robustness_writes_a_table_json_and_figures_that_agree(capsys, tmp_path)
         assert (json.loads(lone)["k1"], json.loads(lone)["k3"]) == (gain_sets[name]["k1"], gain_sets[name]["k3"])
     population = np.array([[g["k1"], g["k3"]] for g in gain_sets.values()])
     base = Scenario(dt=0.002, t_final=3.0)
+    bases = {name: dataclasses.replace(base, law=adaptive_law() if name == "adaptive" else Law()) for name in gain_sets}
+
+    def per_row(evaluate_row):  # each row under its own law
+        return np.concatenate([evaluate_row(bases[name], population[i : i + 1]) for i, name in enumerate(gain_sets)])
+
     # TSS against delay, from separate evaluations; the ideal-loop column is delay 0.
     for d in (0, 7, 20):
-        delayed = BatchEvaluator(dataclasses.replace(base, conditions=Conditions(delay_steps=d)))(population)
+        delayed = per_row(
+            lambda b, row, d=d: BatchEvaluator(dataclasses.replace(b, conditions=Conditions(delay_steps=d)))(row)
+        )
         assert [results["delay"]["tss"][name][d] for name in gain_sets] == delayed.tolist()
     assert results["delay"]["delays_ms"][20] == 40.0  # h = 2 ms
     assert [g["tss_ideal"] for g in gain_sets.values()] == [results["delay"]["tss"][n][0] for n in gain_sets]
     # TSS against mismatch at 10 %: the three held-out slaves, mean, best and worst.
-    slaves = ConditionSet(mismatch=0.1, samples=3, seed=100).scenarios(base)
-    at_10 = np.column_stack([BatchEvaluator(s)(population) for s in slaves])
+    at_10 = per_row(
+        lambda b, row: np.column_stack(
+            [BatchEvaluator(s)(row) for s in ConditionSet(mismatch=0.1, samples=3, seed=100).scenarios(b)]
+        )
+    )
     for statistic, reduce in (("mean", np.mean), ("best", np.min), ("worst", np.max)):
         np.testing.assert_allclose([results["mismatch"][statistic][n][10] for n in gain_sets], reduce(at_10, axis=1))
     assert results["mismatch"]["worst"]["paper"][0] == results["delay"]["tss"]["paper"][0]
-    robust = RobustObjective(ConditionSet(delays=(0, 2), mismatch=0.05, samples=2, seed=1).scenarios(base))
-    assert [g["robust_objective"] for g in gain_sets.values()] == robust(population).tolist()
+    robust = per_row(
+        lambda b, row: RobustObjective(ConditionSet(delays=(0, 2), mismatch=0.05, samples=2, seed=1).scenarios(b))(row)
+    )
+    assert [g["robust_objective"] for g in gain_sets.values()] == robust.tolist()
     for name, gain_set in gain_sets.items():
-        margin = delay_margin(Gains(k1=gain_set["k1"], k3=gain_set["k3"]), base, max_delay_steps=30)
+        margin = delay_margin(Gains(k1=gain_set["k1"], k3=gain_set["k3"]), bases[name], max_delay_steps=30)
         assert gain_set["delay_margin_steps"] == margin.delay_steps
         row = next(line for line in table.splitlines() if line.startswith(f"| {GAIN_SETS[name]} |"))
         assert f"| {gain_set['k3']:.6g} |" in row and f"| {gain_set['tss_ideal']:.4g} |" in row

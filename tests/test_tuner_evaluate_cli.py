@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from colpitts_core.batch import evaluate_tss
+from colpitts_core.adaptive import Law, adaptive_law
+from colpitts_core.batch import ConditionsEvaluator, evaluate_tss
 from colpitts_core.conditions import Conditions, with_mismatch
 from colpitts_core.gains import Gains
 from colpitts_core.margin import delay_margin
@@ -192,3 +193,41 @@ def test_margin_of_a_diverging_gain_exits_1_in_one_line(capsys, json_flag):
         assert json.loads(out)["final_rms_without_delay"] is None
     else:
         assert out == ""
+
+
+@pytest.mark.parametrize("law", ["paper", "adaptive"])
+def test_evaluate_json_has_the_final_rms_of_either_law(capsys, law):
+    args = ["--k1", "0", "--k3", "2.5188", "--t-final", "3", "--mismatch", "0.1,0,0,0,0", "--law", law, "--json"]
+    status, out, _ = in_process(capsys, "evaluate", *args)
+    assert status == 0
+    result = json.loads(out)
+    scenario = Scenario(
+        t_final=3.0,
+        conditions=Conditions(slave_params=with_mismatch(PAPER_PARAMS, (0.1, 0, 0, 0, 0))),
+        law=adaptive_law() if law == "adaptive" else Law(),
+    )
+    tss, rms = ConditionsEvaluator([scenario]).tss_and_final_rms(np.array([[0.0, 2.5188]]), window_steps=1000)
+    assert (result["tss"], result["final_rms"], result["final_rms_window_steps"]) == (tss[0, 0], rms[0, 0], 1000)
+    assert result["law"] == scenario.law.record()
+
+
+# Every entry point that takes the adaptive law's gain; robustness needs --out, which is checked after the options.
+ENTRY_POINTS = {
+    "evaluate": ["evaluate", "--k1", "0", "--k3", "2.5", "--t-final", "1", "--law", "adaptive"],
+    "margin": ["margin", "--k1", "0", "--k3", "2.5", "--t-final", "1", "--law", "adaptive"],
+    "tune": ["tune", "--t-final", "1", "--law", "adaptive"],
+    "robustness": ["robustness", "--t-final", "1", "--out", "never-written"],
+}
+
+
+@pytest.mark.parametrize("entry", ENTRY_POINTS)
+@pytest.mark.parametrize("gain", ["-1", "nan", "inf", "fast"])
+def test_bad_adaptation_gains_are_one_line_and_exit_2_at_every_entry_point(capsys, entry, gain):
+    status, out, err = in_process(capsys, *ENTRY_POINTS[entry], "--adaptation-gain", gain)
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "--adaptation-gain" in err and repr(gain) in err, err
+
+
+def test_an_adaptation_gain_on_the_papers_law_is_refused(capsys):
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0", "--k3", "2.5", "--adaptation-gain", "2")
+    assert status == 2 and out == "" and "adapts nothing" in err and len(err.strip().splitlines()) == 1

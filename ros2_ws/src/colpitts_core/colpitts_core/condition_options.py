@@ -3,9 +3,10 @@
 ``add_condition_options`` adds ``--delay-steps``, ``--slave-params`` or ``--mismatch``, ``--noise-std`` and
 ``--noise-seed``; ``with_conditions`` makes them a scenario's ``Conditions`` (a bad value is one line naming the
 option); ``conditions_record`` and ``conditions_text`` say what a scenario's conditions are, as JSON and as words.
-``add_robust_options`` adds the set of conditions of a robust objective (``--robust-delays``, ``--robust-mismatch``,
-``--robust-samples``, ``--robust-seed``, ``--robust-objective``), ``robust_set_from`` makes it a ``ConditionSet``
-and ``condition_set_text`` says it in words.
+``add_law_options`` adds ``--law paper|adaptive`` and ``--adaptation-gain``, ``with_law`` makes them the scenario's
+``Law``. ``add_robust_options`` adds the set of conditions of a robust objective (``--robust-delays``,
+``--robust-mismatch``, ``--robust-samples``, ``--robust-seed``, ``--robust-objective``), ``robust_set_from`` makes it
+a ``ConditionSet`` and ``condition_set_text`` says it in words.
 """
 
 from __future__ import annotations
@@ -13,6 +14,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from colpitts_core.adaptive import (
+    DEFAULT_ADAPTATION_GAIN,
+    LAWS,
+    InvalidLawError,
+    Law,
+    adaptation_gain,
+    adaptive_law,
+)
 from colpitts_core.cli_support import (
     ArgumentParser,
     UsageError,
@@ -95,6 +104,51 @@ def with_conditions(scenario: Scenario, args) -> Scenario:
         return dataclasses.replace(scenario, conditions=conditions)
     except InvalidScenarioError as error:
         raise UsageError(f"--delay-steps: {error}") from None
+
+
+def adaptation_gain_option(text: str) -> float:
+    """argparse type: the adaptive law's gain, a finite number >= 0."""
+    try:
+        return adaptation_gain(float(text))
+    except ValueError:  # not a number, or InvalidLawError (a ValueError): one message for both
+        raise argparse.ArgumentTypeError(f"adaptation gain must be a finite number >= 0, got {text!r}") from None
+
+
+def add_law_options(parser: ArgumentParser) -> None:
+    """The control law (``colpitts_core.adaptive``); default: the paper's."""
+    parser.add_argument(
+        "--law", choices=LAWS, default="paper", help="control law: the paper's (default) or the adaptive one"
+    )
+    parser.add_argument(
+        "--adaptation-gain",
+        type=adaptation_gain_option,
+        metavar="G",
+        help=f"the adaptive law's identifier gain, >= 0 (default {DEFAULT_ADAPTATION_GAIN:g}; 0: the paper's law)",
+    )
+
+
+def law_from(args):
+    """The ``Law`` of the options; ``--adaptation-gain`` without ``--law adaptive`` is refused."""
+    if args.law == "paper":
+        if args.adaptation_gain is not None:
+            raise UsageError("--adaptation-gain: the paper's law adapts nothing; use it with --law adaptive")
+        return Law()
+    try:
+        return adaptive_law(DEFAULT_ADAPTATION_GAIN if args.adaptation_gain is None else args.adaptation_gain)
+    except InvalidLawError as error:  # the type has checked it already; kept for callers that build args by hand
+        raise UsageError(f"--adaptation-gain: {error}") from None
+
+
+def with_law(scenario: Scenario, args) -> Scenario:
+    """``scenario`` closed by the law of the options."""
+    return dataclasses.replace(scenario, law=law_from(args))
+
+
+def law_text(law: Law) -> str:
+    """One line saying which law closes the loop."""
+    if law.is_adaptive:
+        return f"law: adaptive (docs/adaptive-law.md), adaptation gain {law.adaptation_gain:g}"
+    return "law: the paper's (section 3, step 3)"
 
 
 def conditions_record(conditions: Conditions, *, dt: float) -> dict:

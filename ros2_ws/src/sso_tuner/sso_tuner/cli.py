@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from colpitts_core.batch import BatchEvaluator, evaluate_tss
+from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN
+from colpitts_core.batch import BatchEvaluator, ConditionsEvaluator
 from colpitts_core.cli_support import (
     ArgumentParser,
     UsageError,
@@ -36,13 +37,17 @@ from colpitts_core.cli_support import (
 )
 from colpitts_core.closed_form import tss_closed_form
 from colpitts_core.condition_options import (
+    adaptation_gain_option,
     add_condition_options,
+    add_law_options,
     add_robust_options,
     condition_set_text,
     conditions_record,
     conditions_text,
+    law_text,
     robust_set_from,
     with_conditions,
+    with_law,
 )
 from colpitts_core.cost import divergence_message, divergence_step
 from colpitts_core.gains import Gains
@@ -130,13 +135,19 @@ def gains_and_scenario(gains: Gains, scenario: Scenario) -> dict:
         "t_final": scenario.t_final,
         "enable_at": scenario.enable_at,
         "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
+        "law": scenario.law.record(),
     }
 
 
 def evaluate(args) -> int:
-    scenario = with_conditions(scenario_from(args), args)
+    scenario = with_law(with_conditions(scenario_from(args), args), args)
     gains = Gains(k1=args.k1, k3=args.k3, b=scenario.params.b)
-    value = float(evaluate_tss(np.array([[gains.k1, gains.k3]]), scenario)[0])
+    # The RMS error over the run's last second (the margin criterion; the whole controlled part if shorter).
+    window = min(round(1.0 / scenario.dt), scenario.n_steps - scenario.enable_step)
+    tss, final_rms = ConditionsEvaluator([scenario]).tss_and_final_rms(
+        np.array([[gains.k1, gains.k3]]), window_steps=max(window, 1)
+    )
+    value, final_rms = float(tss[0, 0]), float(final_rms[0, 0])
     diverged = None
     if not math.isfinite(value):  # where: from the reference path, which the batch path equals
         with np.errstate(all="ignore"):  # overflow is the finding here, not a warning
@@ -144,10 +155,12 @@ def evaluate(args) -> int:
         diverged = divergence_step(trajectory.master, trajectory.slave)
     result = {
         "tss": value if diverged is None else None,
+        "final_rms": final_rms if diverged is None and math.isfinite(final_rms) else None,
+        "final_rms_window_steps": window,
         "diverged_at_step": diverged,
         **gains_and_scenario(gains, scenario),
     }
-    if scenario.enable_step == 0 and scenario.conditions.is_ideal:
+    if scenario.enable_step == 0 and scenario.conditions.is_ideal and not scenario.law.is_adaptive:
         # Controlled from t = 0 in the ideal loop: the error starts at the initial-condition difference and is linear.
         e0 = np.subtract(scenario.master_x0, scenario.slave_x0)
         try:
@@ -165,6 +178,7 @@ def evaluate(args) -> int:
             f"t_final = {scenario.t_final:g} s, controller on from {scenario.enable_at:g} s)"
         )
         print(conditions_text(conditions_record(scenario.conditions, dt=scenario.dt)))
+        print(f"{law_text(scenario.law)}; RMS error over the last {window * scenario.dt:g} s = {final_rms:.3g}")
         if result.get("tss_closed_form") is not None:
             print(f"continuous-time closed form: {result['tss_closed_form']:.10g}")
         elif "closed_form_note" in result:
@@ -173,7 +187,7 @@ def evaluate(args) -> int:
 
 
 def margin_command(args) -> int:
-    scenario = with_conditions(scenario_from(args), args)
+    scenario = with_law(with_conditions(scenario_from(args), args), args)
     gains = Gains(k1=args.k1, k3=args.k3, b=scenario.params.b)
     if not args.max_delay_steps < scenario.n_steps:
         raise UsageError(
@@ -211,11 +225,13 @@ def margin_command(args) -> int:
         f"synchronised: RMS error over the last second <= {margin.threshold:g})"
     )
     print(conditions_text(conditions_record(scenario.conditions, dt=scenario.dt), delay=False))
+    print(law_text(scenario.law))
     return 0
 
 
 def tune_command(args) -> int:
-    setup = setup_from(args, algorithm=args.algorithm, scenario=with_conditions(scenario_from(args), args), robust=True)
+    scenario = with_law(with_conditions(scenario_from(args), args), args)
+    setup = setup_from(args, algorithm=args.algorithm, scenario=scenario, robust=True)
     target = checked_target(args.target) if args.push else None
     if target is not None:  # before the tuning, not when it pushes
         check_ros_domain_id()
@@ -238,6 +254,7 @@ def tune_command(args) -> int:
             f"{record['ndiverged']} of them diverged, {record['wall_s']:.2f} s)"
         )
         print(conditions_text(record["conditions"]))
+        print(law_text(setup.scenario.law))
         if setup.conditions is not None:
             print(condition_set_text(setup.conditions, reduce=setup.reduce, dt=setup.scenario.dt))
         if target is not None and failure is None:
@@ -299,6 +316,7 @@ def robustness_command(args) -> int:
             eval_samples=args.eval_samples,
             eval_seed=args.eval_seed,
             margin_max_delay_steps=args.margin_max_delay_steps,
+            adaptation_gain=DEFAULT_ADAPTATION_GAIN if args.adaptation_gain is None else args.adaptation_gain,
         )
     except InvalidConfigError as error:  # the options are valid one by one: the run is too short for the sweep
         raise UsageError(f"--t-final: {error}") from None
@@ -318,6 +336,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--k3", type=finite_float, required=True, help="gain k3 >= 0")
     add_scenario_options(p)
     add_condition_options(p)
+    add_law_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(handler=evaluate)
 
@@ -337,6 +356,7 @@ def build_parser() -> ArgumentParser:
     )
     add_scenario_options(p)
     add_condition_options(p, delay=False)
+    add_law_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(handler=margin_command)
 
@@ -344,6 +364,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="sso", help="optimiser (default sso)")
     add_tuning_options(p, seed_help="seed of the run's random generator, >= 0 (default 0)")
     add_condition_options(p)
+    add_law_options(p)
     add_robust_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--out", type=output_file, help="also save the JSON object to this file")
@@ -389,6 +410,12 @@ def build_parser() -> ArgumentParser:
         type=int_at_least(0),
         default=500,
         help="delay margin searched over 0..N steps (default 500)",
+    )
+    p.add_argument(
+        "--adaptation-gain",
+        type=adaptation_gain_option,
+        metavar="G",
+        help=f"the adaptive law's gain of the fourth row, >= 0 (default {DEFAULT_ADAPTATION_GAIN:g})",
     )
     p.add_argument("--out", type=new_output_directory, required=True, help="new or empty output directory")
     p.set_defaults(handler=robustness_command)

@@ -14,8 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 COLOURS = {"sso": "tab:blue", "pso": "tab:orange"}
-GAIN_COLOURS = {"paper": "tab:grey", "nominal": "tab:blue", "robust": "tab:green"}
-GAIN_MARKERS = {"paper": "s", "nominal": "o", "robust": "^"}
+GAIN_COLOURS = {"paper": "tab:grey", "nominal": "tab:blue", "robust": "tab:green", "adaptive": "tab:red"}
+GAIN_MARKERS = {"paper": "s", "nominal": "o", "robust": "^", "adaptive": "D"}
 # Excesses below this are drawn at it (a log axis cannot show the zero of the best run itself).
 EXCESS_FLOOR = 1e-12
 

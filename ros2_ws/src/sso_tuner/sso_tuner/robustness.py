@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN, adaptation_gain, adaptive_law
 from colpitts_core.batch import evaluate_conditions
 from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.margin import DEFAULT_THRESHOLD, delay_margin
@@ -42,8 +43,14 @@ DELAYS = tuple(range(21))
 TOLERANCES = tuple(i / 100 for i in range(11))
 """The mismatch tolerances swept: 0, 1, ..., 10 %."""
 
-GAIN_SETS = {"paper": "paper's gains", "nominal": "nominal SSO", "robust": "robust SSO"}
-"""The gain sets compared, in the order of every array of the results, and their names in tables and figures."""
+GAIN_SETS = {
+    "paper": "paper's gains",
+    "nominal": "nominal SSO",
+    "robust": "robust SSO",
+    "adaptive": "nominal SSO, adaptive law",
+}
+"""The gain sets compared, in the order of every array of the results, and their names in tables and figures; the
+first three close the loop with the paper's law, the last with the adaptive law (docs/adaptive-law.md)."""
 
 
 @dataclass(frozen=True)
@@ -61,14 +68,18 @@ class StudySetup:
         Seed >= 0 of their deviations.
     margin_max_delay_steps : int
         The margin's search: delays 0..this, >= 0 and < n_steps.
+    adaptation_gain : float
+        The adaptive law's gain, >= 0, of the fourth row (the nominal SSO gains under the adaptive law).
     """
 
     robust: TuningSetup
     eval_samples: int = 16
     eval_seed: int = 100
     margin_max_delay_steps: int = 500
+    adaptation_gain: float = DEFAULT_ADAPTATION_GAIN
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "adaptation_gain", adaptation_gain(self.adaptation_gain))
         if self.robust.conditions is None:
             raise InvalidConfigError("the robust tuning run needs a set of conditions")
         for name, minimum in (("eval_samples", 1), ("eval_seed", 0), ("margin_max_delay_steps", 0)):
@@ -106,15 +117,35 @@ def run_study(setup: StudySetup, *, on_iteration: Callable[[], object] | None = 
     callback = progress_callback(on_iteration)
     records = {name: result_record(s, tune(s, callback=callback)) for name, s in setup.tunings.items()}
     gains = {"paper": (PAPER_GAINS.k1, PAPER_GAINS.k3), **{name: (r["k1"], r["k3"]) for name, r in records.items()}}
-    population = np.array([gains[name] for name in GAIN_SETS])
-    base = setup.robust.scenario
-    delay_tss = evaluate_conditions(population, ConditionSet(delays=DELAYS).scenarios(base))
-    mismatch_tss = mismatch_sweep(population, base, samples=setup.eval_samples, seed=setup.eval_seed)
-    objective = RobustObjective(setup.robust.scenarios, reduce=setup.robust.reduce)(population)
+    gains["adaptive"] = gains["nominal"]
+    law = adaptive_law(setup.adaptation_gain)
+    paper_base = setup.robust.scenario
+    # Each law's rows in their own batch calls: the law is part of the scenario, the gains of the population.
+    sweeps = []
+    for base, names in (
+        (paper_base, ("paper", "nominal", "robust")),
+        (dataclasses.replace(paper_base, law=law), ("adaptive",)),
+    ):
+        population = np.array([gains[name] for name in names])
+        sweeps.append(
+            (
+                evaluate_conditions(population, ConditionSet(delays=DELAYS).scenarios(base)),
+                mismatch_sweep(population, base, samples=setup.eval_samples, seed=setup.eval_seed),
+                RobustObjective(
+                    tuple(dataclasses.replace(s, law=base.law) for s in setup.robust.scenarios),
+                    reduce=setup.robust.reduce,
+                )(population),
+            )
+        )
+    delay_tss, mismatch_tss, objective = (np.concatenate(parts) for parts in zip(*sweeps))
+    base = paper_base
     per_set = {}
     for i, name in enumerate(GAIN_SETS):
         k1, k3 = gains[name]
-        margin = delay_margin(Gains(k1=k1, k3=k3, b=base.params.b), base, max_delay_steps=setup.margin_max_delay_steps)
+        margin_base = dataclasses.replace(base, law=law) if name == "adaptive" else base
+        margin = delay_margin(
+            Gains(k1=k1, k3=k3, b=base.params.b), margin_base, max_delay_steps=setup.margin_max_delay_steps
+        )
         per_set[name] = {
             "k1": k1,
             "k3": k3,
@@ -138,6 +169,7 @@ def run_study(setup: StudySetup, *, on_iteration: Callable[[], object] | None = 
             "eval_seed": setup.eval_seed,
             "margin_max_delay_steps": setup.margin_max_delay_steps,
             "margin_threshold": DEFAULT_THRESHOLD,
+            "adaptive_law": law.record(),
         },
         "gain_sets": per_set,
         "delay": {

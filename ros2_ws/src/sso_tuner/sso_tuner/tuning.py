@@ -188,6 +188,7 @@ def result_record(setup: TuningSetup, result: OptimizeResult) -> dict[str, objec
         "t_final": scenario.t_final,
         "enable_at": scenario.enable_at,
         "conditions": conditions_record(scenario.conditions, dt=scenario.dt),
+        "law": scenario.law.record(),
         "robust": robust,
         "bounds": {
             "k1": [setup.bounds.lower[0], setup.bounds.upper[0]],
