@@ -11,7 +11,8 @@ mean TSS over delays 0 and 20 steps x 4 slaves within +-5 %: 8 conditions). For 
   [-1, 1) and the same u for every r (common random numbers, ``colpitts_core.robust.unit_deviations``);
 - the delay margin in the ideal loop (``colpitts_core.margin.delay_margin``).
 
-Each sweep is one batch call over all its conditions for the three gain sets together. Everything is seeded: the
+A fourth row puts the nominal SSO gains under the adaptive law (``colpitts_core.adaptive``), through the same
+sweeps and margin. Each sweep is one batch call over all its conditions per law. Everything is seeded: the
 same options give the same numbers.
 """
 
