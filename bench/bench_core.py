@@ -6,7 +6,9 @@ Rows, measured in this run:
   timed interleaved with the kernel of commit 5a95b48 (bench/reference_kernel_5a95b48.py)
   on the same population, with the ratio and a check that both give the same TSS bit
   for bit; below KERNEL_FLOOR x the reference the bench fails;
-- ``rk4_step`` on builtin floats, as the master and slave nodes call it (CPU time per call);
+- ``rk4_step`` on builtin floats, as the master and slave nodes call it (CPU time per call), timed interleaved
+  with the pinned step of commit 7a7b264 (bench/reference_rk4_step_7a7b264.py, F as ``v * (v > 0) + 0.0``) and
+  that of 5a95b48 (F as ``np.maximum``), with the ratio and a check that all three give the same state bit for bit;
 - the per-candidate reference path (colpitts_core.simulate, plain Python);
 - the per-candidate ``solve_ivp`` path (bench/baselines.py) at the tolerance whose
   TSS error matches the batch path's (both against a tight solve_ivp solution);
@@ -20,11 +22,13 @@ time for 1,000 full 70-s evaluations at that throughput.
 from __future__ import annotations
 
 import statistics
+import struct
 import time
 
 import numba
 import numpy as np
 import reference_kernel_5a95b48 as reference
+import reference_rk4_step_7a7b264 as reference_step
 from baselines import solve_ivp_tss
 
 from colpitts_core.batch import BatchEvaluator, ConditionsEvaluator
@@ -144,19 +148,44 @@ def _kernel_rows(rng: np.random.Generator) -> tuple[dict[int, float], list[str]]
 
 
 def _rk4_step_row() -> None:
-    """``rk4_step`` on builtin floats, as a node steps: CPU time per call (the best of 7 runs of 20,000 calls)."""
+    """``rk4_step`` on builtin floats, as a node steps, beside the pinned steps of 7a7b264 and 5a95b48: CPU time per
+    call, the best of 9 runs of 20,000 calls each, the three taken in turn (a busier spell hits them alike)."""
     params = PAPER_PARAMS.as_tuple()
-    calls = 20_000
-    best = float("inf")
-    for _ in range(7):
-        start = time.thread_time()
-        for _ in range(calls):
-            rk4_step(8.0, 2.0, 3.0, 0.5, 1e-3, params)
-        best = min(best, (time.thread_time() - start) / calls)
-    verdict = "meets" if best * 1e6 <= RK4_STEP_TARGET_US else "MISSES"
+    a, b, c, d, e = params
+    x, y, z, u, h = 8.0, 2.0, 3.0, 0.5, 1e-3
+    calls = range(20_000)
+
+    def current():
+        for _ in calls:
+            rk4_step(x, y, z, u, h, params)
+
+    def pinned_7a7b264():
+        for _ in calls:
+            reference_step.rk4_step(x, y, z, u, h, a, b, c, d, e)
+
+    def pinned_5a95b48():
+        for _ in calls:
+            reference.rk4_step(x, y, z, u, h, a, b, c, d, e)
+
+    results = (
+        rk4_step(x, y, z, u, h, params),
+        reference_step.rk4_step(x, y, z, u, h, a, b, c, d, e),
+        reference.rk4_step(x, y, z, u, h, a, b, c, d, e),
+    )
+    same = len({struct.pack("<3d", *map(float, result)) for result in results}) == 1
+    loops = {"current": current, "7a7b264": pinned_7a7b264, "5a95b48": pinned_5a95b48}
+    best = dict.fromkeys(loops, float("inf"))
+    for _ in range(9):
+        for name, loop in loops.items():
+            start = time.thread_time()
+            loop()
+            best[name] = min(best[name], (time.thread_time() - start) / len(calls))
+    verdict = "meets" if best["current"] * 1e6 <= RK4_STEP_TARGET_US else "MISSES"
     print(
-        f"rk4_step on builtin floats: {best * 1e6:.2f} us per call (CPU time): {verdict} the target of "
-        f"{RK4_STEP_TARGET_US:g} us"
+        f"rk4_step on builtin floats: {best['current'] * 1e6:.2f} us per call (CPU time): "
+        f"{verdict} the target of {RK4_STEP_TARGET_US:g} us; pinned 7a7b264 step {best['7a7b264'] * 1e6:.2f} us "
+        f"({best['7a7b264'] / best['current']:.2f}x the current's time), 5a95b48 step (np.maximum) "
+        f"{best['5a95b48'] * 1e6:.2f} us; same state bit for bit: {same}"
     )
 
 
