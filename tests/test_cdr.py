@@ -9,14 +9,16 @@ import struct
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
 
-from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, SYNC_ERROR, MessageLayout
+from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, SYNC_ERROR, MessageLayout, encode_clock
 from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
 
 LAYOUTS = [(OSCILLATOR_STATE, OscillatorState), (CONTROL_INPUT, ControlInput), (SYNC_ERROR, SyncError)]
 SPECIAL_FLOATS = [0.0, -0.0, math.nan, -math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
 # The nodes' own frame_ids, and every length modulo 8 (the body's alignment after the string).
-FRAME_IDS = ["master", "slave", "controller", "", "a", "ab", "abc", "abcd", "abcdefghijklmnopqrstu", "zé"]
+# The longest beyond the lengths whose body offset is looked up.
+FRAME_IDS = ["master", "slave", "controller", "", "a", "ab", "abc", "abcd", "abcdefghijklmnopqrstu", "zé", "f" * 301]
 
 
 def _bits(value: object) -> object:
@@ -83,6 +85,18 @@ def test_encode_and_decode_agree_with_rclpy_bit_for_bit(layout, msg_type):
         assert list(map(_bits, layout.decode(theirs))) == list(map(_bits, values))
         assert list(map(_bits, layout.decode_fields(theirs))) == list(map(_bits, values[3:]))
         assert list(map(_bits, _values(deserialize_message(ours, msg_type), layout))) == list(map(_bits, values))
+
+
+def test_the_clock_encodes_as_rclpy_serializes_it():
+    rng = random.Random("clock")
+    times = [(0, 0), (2**31 - 1, 2**32 - 1), (-(2**31), 999_999_999)]
+    times += [(rng.randrange(-(2**31), 2**31), rng.randrange(2**32)) for _ in range(300)]
+    for sec, nanosec in times:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = sec, nanosec
+        assert encode_clock(sec, nanosec) == serialize_message(msg)
+        back = deserialize_message(encode_clock(sec, nanosec), Clock)
+        assert (back.clock.sec, back.clock.nanosec) == (sec, nanosec)
 
 
 def test_a_producers_encoder_is_encode_with_its_frame_id():

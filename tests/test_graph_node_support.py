@@ -51,6 +51,29 @@ def test_a_non_finite_value_blames_the_node_or_the_source_it_came_from(context):
 
 
 @pytest.mark.parametrize(
+    ("values", "finite"),
+    [
+        ((1.7e308, 1.7e308, -0.0), True),  # the sum overflows, every value is finite
+        ((-1.7e308, -1.7e308), True),
+        ((math.inf, -math.inf), False),  # the sum is NaN
+        ((1.7e308, 1.7e308, math.nan), False),
+        ((-math.inf, 1.0), False),
+        ((5e-324, 0.0), True),
+    ],
+)
+def test_finite_means_every_value_finite_whatever_their_sum(context, values, finite):
+    node = Node("finite_under_test")
+    try:
+        if finite:
+            check_finite(node, "slave state", 1, values)
+        else:
+            with pytest.raises(NonFiniteError):
+                check_finite(node, "slave state", 1, values)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize(
     ("namespace", "why"),
     [
         ("/elsewhere", ""),  # the expected node's name in another namespace is another node

@@ -1,6 +1,6 @@
 """The ring in this process, as seen on the wire: a subscriber that deserializes as any rclpy subscriber does
-receives every message of every ring topic, with exactly the values the nodes logged (they publish CDR bytes,
-colpitts_graph.cdr).
+receives every message of every ring topic and of /clock, with exactly the values the nodes logged (they publish
+CDR bytes, colpitts_graph.cdr).
 """
 
 from __future__ import annotations
@@ -12,12 +12,21 @@ import pytest
 import rclpy
 from in_process import spin_until
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
 from backstepping_controller.controller_node import ControllerNode
 from colpitts_graph.publish_log import CONTROL_RECORD, MASTER_RECORD, STATE_RECORD, RecordReader, SegmentSource
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import CONTROL_TOPIC, MASTER_STATE_TOPIC, RING_QOS, SLAVE_STATE_TOPIC, SYNC_ERROR_TOPIC
+from colpitts_graph.topics import (
+    CLOCK_QOS,
+    CLOCK_TOPIC,
+    CONTROL_TOPIC,
+    MASTER_STATE_TOPIC,
+    RING_QOS,
+    SLAVE_STATE_TOPIC,
+    SYNC_ERROR_TOPIC,
+)
 from colpitts_master.master_node import MasterNode
 from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
 from colpitts_slave.slave_node import SlaveNode
@@ -56,6 +65,8 @@ def test_a_plain_subscriber_receives_every_ring_message_with_the_logged_values(t
         types |= {CONTROL_TOPIC: ControlInput, SYNC_ERROR_TOPIC: SyncError}
         for topic, msg_type in types.items():
             listener.create_subscription(msg_type, topic, received[topic].append, RING_QOS)
+        clocks: list[Clock] = []
+        listener.create_subscription(Clock, CLOCK_TOPIC, clocks.append, CLOCK_QOS)
         nodes = [master, slave, controller, listener]
         spinner = Spinner(nodes)
         try:
@@ -81,6 +92,10 @@ def test_a_plain_subscriber_receives_every_ring_message_with_the_logged_values(t
         assert all(m.header.frame_id == frame_id and _stamp(m, m.step) and m.t == m.step * H for m in msgs)
         for axis in "xyz":
             assert _bits(getattr(m, axis) for m in msgs) == _bits(logged[axis].tolist())
+    # /clock: t_k of every M_k, published just before it.
+    assert [(c.clock.sec, c.clock.nanosec) for c in clocks[: len(received[MASTER_STATE_TOPIC])]] == [
+        divmod(round(m.step * H * 1e9), 10**9) for m in received[MASTER_STATE_TOPIC]
+    ]
     logged = RecordReader(SegmentSource(logs["backstepping_controller"]), CONTROL_RECORD).read()
     controls = received[CONTROL_TOPIC]
     assert [m.step for m in controls] == logged["step"].tolist() == list(range(len(controls)))

@@ -46,6 +46,7 @@ from colpitts_graph.node_support import (
     check_finite,
     connection_gap,
     declare_min_subscribers,
+    serialized_publish,
     spin_nodes,
     stamp,
     steady_timer,
@@ -155,6 +156,8 @@ class ControllerNode(RingNode):
         self.create_service(SetBool, "~/enable", self.on_enable)
         self._encode_control = CONTROL_INPUT.encoder("controller")
         self._encode_sync_error = SYNC_ERROR.encoder("controller")
+        self._publish_control = serialized_publish(self._pub)
+        self._publish_sync = serialized_publish(self._sync_pub)
 
     def _declare_conditions(self) -> Conditions:
         """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)
@@ -313,11 +316,11 @@ class ControllerNode(RingNode):
         t = k * self._h
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
-        self._pub.publish(self._encode_control(*stamp(t), k, t, u, enabled, k1, k2, k3))
+        self._publish_control(self._encode_control(*stamp(t), k, t, u, enabled, k1, k2, k3))
 
     def _publish_sync_error(self, j: int, e1: float, e2: float, e3: float) -> None:
         t = j * self._h
-        self._sync_pub.publish(self._encode_sync_error(*stamp(t), j, t, e1, e2, e3, self._error_norm))
+        self._publish_sync(self._encode_sync_error(*stamp(t), j, t, e1, e2, e3, self._error_norm))
 
     def _look_for_listeners(self) -> None:
         self._sync_listened = self._sync_pub.get_subscription_count() > 0

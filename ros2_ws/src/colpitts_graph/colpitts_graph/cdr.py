@@ -1,4 +1,5 @@
-"""The wire form of the ring's messages: CDR of colpitts_msgs OscillatorState, ControlInput and SyncError.
+"""The wire form of the ring's messages: CDR of colpitts_msgs OscillatorState, ControlInput and SyncError, and of
+rosgraph_msgs Clock.
 
 A ring node publishes and takes these serialized (rclpy's ``publish(bytes)`` and ``raw=True`` subscriptions),
 because rclpy's conversion of a message object to the C struct and on to CDR, and back, was most of a publish
@@ -27,6 +28,7 @@ _HEADER = "<4siII"  # encapsulation, stamp.sec, stamp.nanosec, frame_id's length
 _HEADER_SIZE = struct.calcsize(_HEADER)  # the characters of frame_id start here
 _LENGTH = struct.Struct("<I")
 _ALIGN = 8  # of the body's first field, a uint64
+_CLOCK = struct.Struct("<4siI")  # encapsulation, clock.sec, clock.nanosec
 
 
 def _body_start(frame_length: int) -> int:
@@ -34,6 +36,15 @@ def _body_start(frame_length: int) -> int:
     (alignment counts from the end of the encapsulation header)."""
     aligned = -(-(_HEADER_SIZE - len(ENCAPSULATION) + frame_length) // _ALIGN) * _ALIGN
     return len(ENCAPSULATION) + aligned
+
+
+# The body's offset for each frame_id length a ring message has (a few words): looked up, not computed, in a take.
+_BODY_STARTS = tuple(_body_start(length) for length in range(256))
+
+
+def encode_clock(sec: int, nanosec: int) -> bytes:
+    """The serialized rosgraph_msgs/Clock of the time (sec, nanosec)."""
+    return _CLOCK.pack(ENCAPSULATION, sec, nanosec)
 
 
 @dataclass(frozen=True)
@@ -80,7 +91,9 @@ class MessageLayout:
 
     def decode_fields(self, data: bytes) -> tuple:
         """The fields after the header, in order, of the serialized message ``data``."""
-        return self._body.unpack_from(data, _body_start(_LENGTH.unpack_from(data, _HEADER_SIZE - 4)[0]))
+        length = _LENGTH.unpack_from(data, _HEADER_SIZE - 4)[0]
+        start = _BODY_STARTS[length] if length < len(_BODY_STARTS) else _body_start(length)
+        return self._body.unpack_from(data, start)
 
     def decode(self, data: bytes) -> tuple:
         """(stamp.sec, stamp.nanosec, frame_id, *fields) of the serialized message ``data``."""

@@ -91,7 +91,10 @@ def check_finite(
     ``received = (topic, publisher)`` for a value the node was sent rather than one it computed: the message
     then blames the source, not the node that would have integrated it.
     """
-    if all(math.isfinite(v) for v in values):
+    # A NaN or an infinity makes the sum NaN or infinite, so a finite sum clears every value at once (the step's
+    # common case, a quarter of the per-value test's cost); an overflowing sum of finite values is looked at value
+    # by value.
+    if math.isfinite(sum(values)) or all(math.isfinite(v) for v in values):
         return
     if received is None:
         message = f"non-finite {what} at step {step}: {values!r}; not published, stopping"
@@ -158,6 +161,16 @@ def connection_gap(
     if subscription is not None and subscription.get_publisher_count() < 1:
         return f"no publisher of {subscription.topic_name} matched"
     return None
+
+
+def serialized_publish(publisher: Publisher) -> Callable[[bytes], None]:
+    """``publisher``'s publish of a serialized message, ``publish(data: bytes)``, straight to rcl.
+
+    ``Publisher.publish`` looks at the message's type and takes the handle's guard on every call (3 of the 7 us of a
+    publish here with no reader); a ring node publishes bytes only (``colpitts_graph.cdr``), from its own
+    callbacks, while the node and so its publisher exist. The same rcl call, the same message on the wire.
+    """
+    return publisher.handle.publish_raw
 
 
 def stamp(t: float) -> tuple[int, int]:

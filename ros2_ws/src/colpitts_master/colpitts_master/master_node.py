@@ -26,13 +26,14 @@ from std_srvs.srv import Trigger
 
 from colpitts_core.model import MASTER_X0, PAPER_PARAMS
 from colpitts_core.stepper import rk4_step
-from colpitts_graph.cdr import OSCILLATOR_STATE
+from colpitts_graph.cdr import OSCILLATOR_STATE, encode_clock
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
     check_finite,
     connection_gap,
     declare_initial_state,
+    serialized_publish,
     spin_nodes,
     stamp,
 )
@@ -103,13 +104,15 @@ class MasterNode(RingNode):
 
         self._state_pub = self.create_publisher(OscillatorState, MASTER_STATE_TOPIC, RING_QOS)
         self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
-        # Serialized both ways (colpitts_graph.cdr): the same messages on the wire, without rclpy's conversions.
+        # Serialized both ways, /clock too (colpitts_graph.cdr): the same messages on the wire, without rclpy's
+        # conversions.
         self._slave_sub = self.create_subscription(
             OscillatorState, SLAVE_STATE_TOPIC, self.on_slave_state, RING_QOS, raw=True
         )
         self.create_service(Trigger, "~/start", self.on_start)
         self._encode_state = OSCILLATOR_STATE.encoder("master")
-        self._clock_msg = Clock()
+        self._publish_state = serialized_publish(self._state_pub)
+        self._publish_clock = serialized_publish(self._clock_pub)
 
         self._next = 0  # next step to publish
         self._slave_step = -1  # last slave step received
@@ -181,12 +184,10 @@ class MasterNode(RingNode):
             k = self._next
             t = k * self._h
             sec, nanosec = stamp(t)
-            clock = self._clock_msg.clock
-            clock.sec, clock.nanosec = sec, nanosec
-            self._clock_pub.publish(self._clock_msg)
+            self._publish_clock(encode_clock(sec, nanosec))
             self._unfinished.append((time.perf_counter(), self._t0 + (k + 1) * period, k, *self._state))
             self._log_finished()
-            self._state_pub.publish(self._encode_state(sec, nanosec, k, t, *self._state))
+            self._publish_state(self._encode_state(sec, nanosec, k, t, *self._state))
             self._next = k + 1
             if k < self._last:
                 self._state = rk4_step(*self._state, 0.0, self._h, self._params)

@@ -28,6 +28,7 @@ from colpitts_graph.node_support import (
     check_finite,
     connection_gap,
     declare_initial_state,
+    serialized_publish,
     spin_nodes,
     stamp,
 )
@@ -54,6 +55,7 @@ class SlaveNode(RingNode):
         self._sub = self.create_subscription(ControlInput, CONTROL_TOPIC, self.on_control, RING_QOS, raw=True)
         self.create_service(Trigger, "~/start", self.on_start)
         self._encode_state = OSCILLATOR_STATE.encoder("slave")
+        self._publish_state = serialized_publish(self._pub)
 
     def _declare_oscillator_parameters(self) -> ColpittsParams:
         """Declare a, b, c, d, e (read-only) and return them, validated as a slave's (each > 0)."""
@@ -114,7 +116,7 @@ class SlaveNode(RingNode):
         t = self._step * self._h
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), math.nan, self._step, *self._state)
-        self._pub.publish(self._encode_state(*stamp(t), self._step, t, *self._state))
+        self._publish_state(self._encode_state(*stamp(t), self._step, t, *self._state))
 
 
 def main(args: list[str] | None = None) -> int:
