@@ -29,8 +29,13 @@ from colpitts_core.checks import integer
 from colpitts_core.conditions import measurement_noise
 from colpitts_core.control import control_input_given, law_coefficients
 from colpitts_core.gains import InvalidGainsError, k1_admissible, k3_admissible
+from colpitts_core.kernel_cache import stamp_with_the_package
 from colpitts_core.scenario import InvalidScenarioError, Scenario
 from colpitts_core.stepper import rk4_step
+
+# The kernels compile model, control and stepper code into themselves: their cache is stamped with every module of
+# the core, not this file's alone (colpitts_core.kernel_cache).
+stamp_with_the_package()
 
 
 @numba.njit(cache=True)
