@@ -13,6 +13,9 @@ Before each real-time row the machine's own wake-up jitter is measured
 (``wake_jitter``: a plain Python loop sleeping to 1-ms deadlines, nothing else in
 it) and printed beside it: what the machine alone allows at that moment.
 
+The naive 3-process ring (bench/naive_ring.py: each node spun by ``rclpy.spin``, message objects, no launcher)
+is the yardstick of the composed ring's speed; the ratios of the as-fast-as-possible rows close the table.
+
 ``python bench/bench_graph.py NAME-SUBSTRING ...`` runs only the rows whose name
 contains one of the substrings.
 
@@ -52,6 +55,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
+import naive_ring
+
 ROOT = Path(__file__).resolve().parent.parent
 # main before the real-time setup (SCHED_FIFO by default, the recorder below the ring) and the stall trace.
 REFERENCE_COMMIT = "5560117"
@@ -59,12 +64,20 @@ REFERENCE_COMMIT = "5560117"
 REFERENCED = ("composed, 1 kHz, 70 s, --record", "composed, 1 kHz, 20 s, --foxglove")
 
 AFAP = ["--duration", "20", "--rtf", "0", "--enable-at", "5"]
+AFAP_STEPS = 20_000  # AFAP's 20 s at 1 kHz
+NAIVE = "naive 3-process ring, as fast as possible"
 REAL_TIME_70 = ["--duration", "70", "--rtf", "1", "--enable-at", "20"]
 REAL_TIME_20 = ["--duration", "20", "--rtf", "1", "--enable-at", "5"]
 
 RUNS = [
-    ("composed, as fast as possible", ["--layout", "composed", *AFAP], ">= 3000 steps/s, >= 2x separate"),
+    (
+        "composed, as fast as possible",
+        ["--layout", "composed", *AFAP],
+        ">= 5000 steps/s, >= 7x naive, >= 2.5x separate",
+    ),
     ("separate, as fast as possible", ["--layout", "separate", *AFAP], "-"),
+    # The yardstick (bench/naive_ring.py): three processes each spun by rclpy.spin, message objects; no launcher.
+    (NAIVE, [], "-"),
     ("baseline, as fast as possible", AFAP, "-"),
     ("composed, 1 kHz, 70 s", ["--layout", "composed", *REAL_TIME_70], "<= 0.1 % late, wall <= 75 s"),
     ("composed, 1 kHz, 70 s, --record", ["--layout", "composed", *REAL_TIME_70, "--record"], "<= 7 late, <= 10 ms"),
@@ -252,6 +265,7 @@ def main() -> None:
     )
     chosen = sys.argv[1:]
     commit = os.environ.get("COLPITTS_REFERENCE_COMMIT", REFERENCE_COMMIT)
+    layout_rates: dict[str, float] = {}
     with TemporaryDirectory(prefix="bench_graph_") as tmp, reference_tree(commit) as reference:
         for name, args, target in RUNS:
             if chosen and not any(part in name for part in chosen):
@@ -260,7 +274,13 @@ def main() -> None:
             if reference is not None and name in REFERENCED:
                 rows.append((f"ref {commit}, {name.removeprefix('composed, ')}", args, "-", reference))
             for row_name, row_args, row_target, tree in rows:
-                _measure_row(row_name, row_args, row_target, Path(tmp), reference=tree)
+                rate = _measure_row(row_name, row_args, row_target, Path(tmp), reference=tree)
+                if rate is not None:
+                    layout_rates[row_name] = rate
+        composed = layout_rates.get("composed, as fast as possible")
+        for other in ("separate, as fast as possible", NAIVE):
+            if composed is not None and other in layout_rates:
+                print(f"composed / {other}: {composed / layout_rates[other]:.2f}x (same run)")
 
         if os.geteuid() != 0:
             print("split rows: not run (they need root for ip netns)")
@@ -276,8 +296,12 @@ def main() -> None:
             _row(name, s, "-", target)
 
 
-def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, reference: Path | None) -> None:
-    """One row: the machine's wake-up jitter just before a real-time run, then the run's figures."""
+def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, reference: Path | None) -> float | None:
+    """One row: the machine's wake-up jitter just before a real-time run, then the run's figures; its steps/s."""
+    if name == NAIVE:
+        rate = naive_ring.run(AFAP_STEPS)
+        print(f"{name:<34} {rate:>8.0f} {'(bench/naive_ring.py)':>61}  {target}")
+        return rate
     jitter = "-"
     if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
         jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
@@ -289,11 +313,12 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
         # The reference may fail where this tree does not (its recorder lost messages at load 18): a row that says so.
         last = [line for line in str(failure).splitlines() if "error" in line][-1:]
         print(f"{name:<34} failed: {last[0] if last else failure}  (machine jitter {jitter} ms)")
-        return
+        return None
     if s is None:
         print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
-        return
+        return None
     _row(name, s, jitter, target)
+    return s["achieved_rate_hz"]
 
 
 def _row(name: str, s: dict, jitter: str, target: str) -> None:
