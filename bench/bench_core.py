@@ -29,7 +29,7 @@ import numba
 import numpy as np
 import reference_kernel_5a95b48 as reference
 import reference_rk4_step_7a7b264 as reference_step
-from baselines import solve_ivp_tss
+from baselines import matched_rtol, solve_ivp_tss
 
 from colpitts_core.batch import BatchEvaluator, ConditionsEvaluator
 from colpitts_core.conditions import Conditions, with_mismatch
@@ -89,15 +89,8 @@ def main() -> list[str]:
     _row("reference path (Python loop), 2 s", 1, short.n_steps, seconds, "median of 3")
 
     # Accuracy matching: error of each path against a tight solve_ivp solution of the same scheme.
-    tight = solve_ivp_tss(0.0, 2.5, short, rtol=1e-12, atol=1e-14)
-    batch_error = abs(BatchEvaluator(short)(np.array([[0.0, 2.5]]))[0] - tight) / tight
-    chosen = None
-    for rtol in (1e-6, 1e-7, 1e-8, 1e-9):
-        error = abs(solve_ivp_tss(0.0, 2.5, short, rtol=rtol, atol=rtol * 1e-2) - tight) / tight
-        if error <= batch_error:
-            chosen = (rtol, error)
-            break
-    rtol, ivp_error = chosen or (1e-9, float("nan"))
+    batch_tss = BatchEvaluator(short)(np.array([[0.0, 2.5]]))[0]
+    rtol, ivp_error, batch_error = matched_rtol(0.0, 2.5, short, batch_tss=batch_tss)
     seconds = _median_time(lambda: solve_ivp_tss(0.0, 2.5, short, rtol=rtol, atol=rtol * 1e-2), 3)
     ivp_rate = _row(
         f"solve_ivp per candidate (RK45, rtol {rtol:g}), 2 s",

@@ -1,5 +1,6 @@
 """Tuner benchmark: one full SSO run and one PSO run under the paper's protocol, scipy's differential evolution
-with SSO's evaluation budget on the same objective, and the batch path against the per-candidate solve_ivp one.
+with SSO's evaluation budget on the same objective, and the SSO tune against per-candidate solve_ivp loops doing its
+evaluations.
 
 The protocol: population 50, 30 iterations, h = 1 ms, t_f = 70 s, controller on from t = 0, seed 0. The
 reference minimum is a tightly converged bounded Brent search over k3 on the wall k1 = 0 (where the minimum is,
@@ -11,7 +12,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from baselines import solve_ivp_tss
+from baselines import matched_rtol, solve_ivp_tss, solve_ivp_tss_continuous
 from scipy.optimize import differential_evolution, minimize_scalar
 
 from colpitts_core.batch import BatchEvaluator
@@ -19,7 +20,7 @@ from colpitts_core.optimize import PSOConfig, SSOConfig, gain_bounds, particle_s
 from colpitts_core.scenario import Scenario
 
 SSO_TARGET_S = 10.0
-SOLVE_IVP_T_FINAL = 0.5  # s of sim time for the per-candidate reference (500 steps): it is slow
+SOLVE_IVP_T_FINAL = 2.0  # s of sim time per candidate for the per-held-step solve_ivp loop (2,000 steps): it is slow
 
 
 def _row(name: str, nfev: int, seconds: float, tss: float, reference: float, steps: int) -> str:
@@ -82,22 +83,52 @@ def main() -> None:
     verdict = "meets" if sso.wall_s <= SSO_TARGET_S else "MISSES"
     print(f"SSO run {sso.wall_s:.2f} s: {verdict} the target of {SSO_TARGET_S:g} s")
 
+    _sso_against_solve_ivp(scenario, evaluator, sso)
+
+
+def _sso_against_solve_ivp(scenario: Scenario, evaluator: BatchEvaluator, sso) -> None:
+    """The SSO tune (its evaluations of the 70-s TSS through the batch evaluator, the optimiser's own work
+    included) against a per-candidate solve_ivp loop doing the same evaluations of the same objective.
+
+    The loop integrates every held step with solve_ivp at the tolerance whose TSS error matches the batch path's
+    (both against a tight solve_ivp solution of the same scheme): the same problem, as accurate. One evaluation
+    takes it minutes, so its time for the SSO's evaluations is its measured time per candidate-step (the SSO's
+    best gains and two others, SOLVE_IVP_T_FINAL s of sim time each) times the SSO's candidate-steps; the cost of
+    a held step hardly depends on the candidate or the time. Beside it, the loop a first scipy version would
+    write: one solve_ivp call per candidate over the whole 70 s with the law inside the right-hand side (U not
+    held, so another problem; its TSS differs from the sampled-data one by the hold's effect, printed), measured
+    on one full evaluation.
+    """
+    steps = scenario.n_steps - scenario.enable_step
     short = Scenario(t_final=SOLVE_IVP_T_FINAL)
+    k1, k3 = (float(v) for v in sso.x)
+    candidates = [(k1, k3), (0.0, 2.5), (0.4, 8.0)]
+    batch_tss = BatchEvaluator(short)(np.array([[k1, k3]]))[0]
+    rtol, ivp_error, batch_error = matched_rtol(k1, k3, short, batch_tss=batch_tss)
     start = time.perf_counter()
-    solve_ivp_tss(0.0, 2.5, short)
-    ivp_rate = short.n_steps / (time.perf_counter() - start)
-    population = np.column_stack([np.zeros(400), np.linspace(0.5, 5.0, 400)])
+    for c1, c3 in candidates:
+        solve_ivp_tss(c1, c3, short, rtol=rtol, atol=rtol * 1e-2)
+    per_step = (time.perf_counter() - start) / (len(candidates) * short.n_steps)
+    held_s = sso.nfev * steps * per_step
+
     start = time.perf_counter()
-    evaluator(population)
-    batch_rate = population.shape[0] * steps / (time.perf_counter() - start)
+    continuous = solve_ivp_tss_continuous(k1, k3, scenario, rtol=rtol, atol=rtol * 1e-2)
+    continuous_s = (time.perf_counter() - start) * sso.nfev
+    sampled = evaluator(np.array([[k1, k3]]))[0]
+
     print()
-    print("| path | candidate-steps/s | speed-up |")
-    print("|---|---|---|")
-    print(f"| solve_ivp per candidate (RK45 per held step, {short.n_steps} steps) | {ivp_rate:.3g} | 1 |")
-    print(f"| batch evaluator (400 candidates x {steps} steps) | {batch_rate:.3g} | {batch_rate / ivp_rate:.3g} |")
+    print(f"SSO tune (50 x 30, seed 0): {sso.nfev} evaluations of the {scenario.t_final:g}-s TSS, {sso.wall_s:.2f} s")
+    print("| the same evaluations by | seconds | SSO tune's speed-up | note |")
+    print("|---|---|---|---|")
     print(
-        f"| batch evaluator inside the SSO run | {sso.nfev * steps / sso.wall_s:.3g} | "
-        f"{sso.nfev * steps / sso.wall_s / ivp_rate:.3g} |"
+        f"| a per-candidate solve_ivp loop, RK45 per held step, rtol {rtol:g} | {held_s:.3g} | "
+        f"{held_s / sso.wall_s:.3g}x | {per_step * 1e6:.0f} us per candidate-step measured on "
+        f"{len(candidates)} x {short.n_steps} steps; TSS error {ivp_error:.1e} vs the batch path's {batch_error:.1e} |"
+    )
+    print(
+        f"| one solve_ivp call per candidate over {scenario.t_final:g} s, the law continuous, rtol {rtol:g} | "
+        f"{continuous_s:.3g} | {continuous_s / sso.wall_s:.3g}x | one full evaluation measured; another problem: "
+        f"TSS {continuous:.9f} vs the sampled-data {sampled:.9f} ({(continuous - sampled) / sampled:+.1e}) |"
     )
 
 
