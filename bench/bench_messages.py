@@ -4,24 +4,36 @@ Rows (us per message, median of interleaved rounds): rclpy's ``serialize_message
 codec's encode / decode of an OscillatorState; and what a ring node pays per message on a topic with one reader in
 the same process (the composed layout's case, RING_QOS): filling and publishing a message object vs encoding and
 publishing bytes, and taking a message object and reading its fields vs taking bytes (``raw=True``) and decoding.
+And the whole step: the composed ring (master, slave, controller, publish logs on) spun in this process as fast as
+possible, the main thread's CPU time per step (that thread does the publishes, takes and intra-process deliveries;
+CPU time, so a busy machine inflates it less than a wall-clock rate), per 500-step segment.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
+from pathlib import Path
+from tempfile import TemporaryDirectory
 
 import rclpy
 from rclpy.serialization import deserialize_message, serialize_message
+from std_srvs.srv import SetBool, Trigger
 
+from backstepping_controller.controller_node import ControllerNode
 from colpitts_graph.cdr import OSCILLATOR_STATE
 from colpitts_graph.node_support import set_stamp
+from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import RING_QOS
+from colpitts_master.master_node import MasterNode
 from colpitts_msgs.msg import OscillatorState
+from colpitts_slave.slave_node import SlaveNode
 
 BATCH = 2000  # messages per round, well inside RING_QOS's depth
 ROUNDS = 7
 STATE = (0.25, -1.5, 3.0)
+RING_STEPS = 10_000
+SEGMENT_STEPS = 500
 
 
 def _per_message_us(rounds: list[float]) -> float:
@@ -107,9 +119,49 @@ def _publish_take_rows() -> None:
         rclpy.shutdown()
 
 
+def _ring_step_row() -> None:
+    with TemporaryDirectory(prefix="bench_messages_") as tmp:
+        params = Path(tmp) / "parameters.yaml"
+        master_only = f"    rtf: 0.0\n    steps: {RING_STEPS}\n"
+        params.write_text(
+            "".join(
+                f"{name}:\n  ros__parameters:\n    publish_log: '{tmp}/{name}.log'\n"
+                + (master_only if name == "colpitts_master" else "")
+                for name in ("colpitts_master", "colpitts_slave", "backstepping_controller")
+            )
+        )
+        rclpy.init(args=["--ros-args", "--params-file", str(params)])
+        master, slave, controller = MasterNode(), SlaveNode(), ControllerNode()
+        nodes = [master, slave, controller]
+        spinner = Spinner(nodes)
+        segments = []
+        try:
+            controller.on_enable(SetBool.Request(data=True), SetBool.Response())
+            for start in (slave.on_start, master.on_start):
+                while not start(Trigger.Request(), Trigger.Response()).success:
+                    spinner.spin_once(0.05)
+            while slave._step < RING_STEPS:
+                first, cpu = slave._step, time.thread_time()
+                while slave._step < min(first + SEGMENT_STEPS, RING_STEPS):
+                    spinner.spin_once(0.1)
+                segments.append((time.thread_time() - cpu) / (slave._step - first))
+        finally:
+            spinner.close()
+            for node in nodes:
+                node.destroy_node()
+            rclpy.shutdown()
+    segments.sort()
+    print(
+        f"\ncomposed ring in this process, as fast as possible, {RING_STEPS} steps: main-thread CPU per step "
+        f"{statistics.median(segments) * 1e6:.0f} us (median of {len(segments)} segments of {SEGMENT_STEPS}; "
+        f"least {segments[0] * 1e6:.0f} us)"
+    )
+
+
 def main() -> None:
     _codec_rows()
     _publish_take_rows()
+    _ring_step_row()
 
 
 if __name__ == "__main__":
