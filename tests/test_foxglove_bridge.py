@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import faulthandler
 import json
 import re
 import socket
@@ -25,7 +26,8 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.protocol import State
 from websockets.sync.client import ClientConnection
 
 from colpitts_bringup import launcher
@@ -251,10 +253,18 @@ def test_a_client_that_never_reads_holds_up_nobody_and_loses_its_oldest_messages
         subscribe(reader, channels)
         _wait_for(lambda: all(f.channel.has_sinks() for f in node.forwarders.values()), "the subscriptions")
         frames: list[bytes] = []
+        forwarded = 0
 
         def read() -> None:
             while len(frames) < n:
-                frames.append(reader.recv(timeout=TIMEOUT_S))
+                try:
+                    frames.append(reader.recv(timeout=TIMEOUT_S))
+                except TimeoutError:
+                    faulthandler.dump_traceback(all_threads=True)  # where each thread of the relay was
+                    raise AssertionError(
+                        f"the reader got {len(frames)} frames of {forwarded} forwarded, then none for "
+                        f"{TIMEOUT_S:g} s ({node.viewers} clients connected)"
+                    ) from None
 
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
             reading = pool.submit(read)
@@ -264,10 +274,23 @@ def test_a_client_that_never_reads_holds_up_nobody_and_loses_its_oldest_messages
                 for k in range(start, start + batch):
                     node.clock.update(serialize_message(_message(CLOCK_TOPIC, k, h)))
                     node.forwarders["/sync_error"].forward(messages[k])
+                    forwarded = k + 1
             reading.result()
-        late = [r.message.step for r in receive(silent, silent_channels, quiet_s=1.0)]
+        # Until the newest message (never dropped), or until the gate's end of the connection: on a busy machine
+        # the run outlasts STALL_S of the silent client's full socket, and the gate disconnects it; it then
+        # receives only what had reached its side of the relay (the oldest messages), and nothing after them.
+        late = []
+        with contextlib.suppress(ConnectionClosed):
+            while not late or late[-1] != n - 1:
+                if (received := decode(silent.recv(timeout=TIMEOUT_S), silent_channels)) is not None:
+                    late.append(received.message.step)
+        disconnected = silent.state is State.CLOSED
     assert [decode(frame, channels).message.step for frame in frames] == list(range(n))
-    assert 0 < len(late) < n and late == sorted(late)  # it lost some, the oldest: its memory is bounded
+    assert 0 < len(late) < n and late == sorted(set(late))  # it lost some: its memory is bounded
+    if disconnected:  # the first steps, as they came, and nothing since
+        assert late == list(range(len(late)))
+    else:  # the newest came, so the ones it lost were older
+        assert late[-1] == n - 1
 
 
 @pytest.fixture
