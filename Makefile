@@ -26,7 +26,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(PACKAGE_FILES)
 build: $(BUILD_STAMP)
 
 test: setup lint
-	$(RUN) python -m pytest -n 2 $(ROOT)/tests
+	$(RUN) python -m pytest -n 2 --durations=20 $(ROOT)/tests
 
 demo: setup
 	$(RUN) python -m colpitts_bringup --duration 70 --enable-at 20

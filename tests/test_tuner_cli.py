@@ -5,11 +5,10 @@ import csv
 import dataclasses
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from tuner_runs import in_process, sso_tuner
 
 from colpitts_core.adaptive import Law, adaptive_law
 from colpitts_core.batch import BatchEvaluator
@@ -18,22 +17,19 @@ from colpitts_core.gains import PAPER_GAINS, Gains
 from colpitts_core.margin import delay_margin
 from colpitts_core.robust import ConditionSet, RobustObjective
 from colpitts_core.scenario import Scenario
-from sso_tuner import cli
 from sso_tuner.robustness import GAIN_SETS
 
 SHORT = ["--t-final", "3", "--population", "6", "--iterations", "3"]
 
 
-def sso_tuner(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sso_tuner", *args], capture_output=True, text=True, timeout=180)
-
-
 @pytest.mark.parametrize("algorithm", ["sso", "pso"])
-def test_tune_json_is_one_object_whose_gains_have_the_reported_tss(algorithm, tmp_path):
+def test_tune_json_is_one_object_whose_gains_have_the_reported_tss(capsys, algorithm, tmp_path):
     out = tmp_path / "sub" / "result.json"
-    done = sso_tuner("tune", "--algorithm", algorithm, "--seed", "5", *SHORT, "--json", "--out", str(out))
-    assert done.returncode == 0, done.stderr
-    record = json.loads(done.stdout)
+    status, stdout, err = in_process(
+        capsys, "tune", "--algorithm", algorithm, "--seed", "5", *SHORT, "--json", "--out", str(out)
+    )
+    assert status == 0, err
+    record = json.loads(stdout)
     assert json.loads(out.read_text()) == record
     assert record["algorithm"] == algorithm and record["seed"] == 5 and record["k2"] == 0.0
     assert 0.0 <= record["k1"] <= 0.79 and 0.0 <= record["k3"] <= 10.0
@@ -80,9 +76,11 @@ def test_tune_bad_input_is_one_line_naming_the_option_and_exit_2(capsys, args, w
     assert out == "" and len(err.strip().splitlines()) == 1 and word in err
 
 
-def test_experiments_writes_table_csv_json_and_figure_that_agree(tmp_path):
-    done = sso_tuner("experiments", "--runs", "3", *SHORT, "--seed", "10", "--out", str(tmp_path))
-    assert done.returncode == 0, done.stderr
+def test_experiments_writes_table_csv_json_and_figure_that_agree(capsys, tmp_path):
+    status, stdout, stderr = in_process(
+        capsys, "experiments", "--runs", "3", *SHORT, "--seed", "10", "--out", str(tmp_path)
+    )
+    assert status == 0, stderr
     data = json.loads((tmp_path / "results.json").read_text())
     runs = data["runs"]
     assert [(r["algorithm"], r["run"], r["seed"]) for r in runs] == [
@@ -106,34 +104,27 @@ def test_experiments_writes_table_csv_json_and_figure_that_agree(tmp_path):
         assert float(stats["std"]["tss"]) == pytest.approx(tss.std(), rel=1e-12, abs=1e-15)
         assert data["summary"][algorithm]["best"]["tss"] == tss.min()
     # Each run is the same as a lone tune with its seed.
-    lone = json.loads(sso_tuner("tune", "--algorithm", "pso", "--seed", "11", *SHORT, "--json").stdout)
+    lone = json.loads(in_process(capsys, "tune", "--algorithm", "pso", "--seed", "11", *SHORT, "--json")[1])
     assert (lone["k1"], lone["k3"], lone["tss"]) == (runs[4]["k1"], runs[4]["k3"], runs[4]["tss"])
     table = (tmp_path / "table.md").read_text()
     assert table.count("\n") == 2 + 2 * 7 and "| SSO (k2 = 0) | 1 |" in table and "| | std |" in table
-    assert table in done.stdout
+    assert table in stdout
     assert (tmp_path / "convergence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "experiments" in done.stderr  # the progress bar
+    assert "experiments" in stderr  # the progress bar
 
 
-def test_experiments_bad_input_exit_2():
-    done = sso_tuner("experiments", "--runs", "0")
-    assert done.returncode == 2 and "--runs" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+def test_experiments_bad_input_exit_2(capsys):
+    status, _, err = in_process(capsys, "experiments", "--runs", "0")
+    assert status == 2 and "--runs" in err and len(err.strip().splitlines()) == 1
 
 
-def test_experiments_out_onto_a_file_is_refused_before_any_run(tmp_path):
+def test_experiments_out_onto_a_file_is_refused_before_any_run(capsys, tmp_path):
     existing = tmp_path / "taken"
     existing.write_text("not a directory")
-    done = sso_tuner("experiments", "--runs", "1", "--out", str(existing))
-    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
-    assert "--out" in done.stderr and "exists and is not a directory" in done.stderr
+    status, _, err = in_process(capsys, "experiments", "--runs", "1", "--out", str(existing))
+    assert status == 2 and len(err.strip().splitlines()) == 1
+    assert "--out" in err and "exists and is not a directory" in err
     assert existing.read_text() == "not a directory"
-
-
-def in_process(capsys, *argv: str) -> tuple[int, str, str]:
-    """``sso_tuner ARGV`` through the CLI's own ``main`` in this process: (status, stdout, stderr)."""
-    status = cli.main(list(argv))
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 ROBUST = ["--robust-delays", "0..1", "--robust-mismatch", "0.05", "--robust-samples", "2", "--robust-seed", "1"]

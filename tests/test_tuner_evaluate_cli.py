@@ -3,11 +3,10 @@ with one line."""
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from tuner_runs import in_process, sso_tuner
 
 from colpitts_core.adaptive import Law, adaptive_law
 from colpitts_core.batch import ConditionsEvaluator, evaluate_tss
@@ -16,13 +15,6 @@ from colpitts_core.gains import Gains
 from colpitts_core.margin import delay_margin
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.scenario import Scenario
-from sso_tuner import cli
-
-
-def evaluate(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "sso_tuner", "evaluate", *args], capture_output=True, text=True, timeout=120
-    )
 
 
 def test_json_output_has_the_tss_of_the_batch_evaluator_and_the_closed_form(capsys):
@@ -85,16 +77,17 @@ def _strict_json(text: str) -> dict:
     return json.loads(text, parse_constant=refuse)
 
 
-def test_a_diverging_loop_is_reported_with_its_step_and_valid_json():
-    done = evaluate("--k1", "0", "--k3", "1e6", "--json")  # the sampled loop blows up; the closed form does not
+def test_a_diverging_loop_is_reported_with_its_step_and_valid_json(capsys):
+    # A process of its own: no warning of numpy's may reach its stderr. The sampled loop blows up; the closed form not.
+    done = sso_tuner("evaluate", "--k1", "0", "--k3", "1e6", "--json")
     assert done.returncode == 1
     result = _strict_json(done.stdout)
     assert result["tss"] is None and result["diverged_at_step"] == 52
     assert result["tss_closed_form"] > 0
     assert done.stderr.strip() == "sso_tuner: error: diverged at step 52 (t = 0.052000 s)"
     assert "Warning" not in done.stderr
-    plain = evaluate("--k1", "0", "--k3", "1e6")
-    assert plain.returncode == 1 and plain.stdout == "" and "diverged at step 52" in plain.stderr
+    status, out, err = in_process(capsys, "evaluate", "--k1", "0", "--k3", "1e6")
+    assert status == 1 and out == "" and "diverged at step 52" in err
 
 
 def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers(capsys):
@@ -103,13 +96,6 @@ def test_a_step_too_small_for_the_memory_is_refused_with_the_numbers(capsys):
     line = err.strip()
     assert len(line.splitlines()) == 1 and line.startswith("sso_tuner: error: dt = 1e-09 s over t_final = 70.0 s")
     assert "1,564.6 GiB" in line and "GiB available" in line
-
-
-def in_process(capsys, *argv: str) -> tuple[int, str, str]:
-    """``sso_tuner ARGV`` through the CLI's own ``main`` in this process: (status, stdout, stderr)."""
-    status = cli.main(list(argv))
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 def test_evaluate_under_conditions_states_them_and_has_the_batch_tss(capsys):

@@ -14,6 +14,7 @@ from collections.abc import Iterator
 import pytest
 from node_processes import parameter_node
 from rclpy.node import Node
+from tuner_runs import in_process
 
 from colpitts_graph.params import get_parameters
 from colpitts_graph.topics import CONTROLLER_NODE
@@ -92,7 +93,7 @@ def test_a_rejected_push_reports_the_nodes_reason(client, locked):
     assert gains(client, locked) == {"k1": 0.1, "k2": 0.0, "k3": 1.0}
 
 
-def test_tuner_node_tunes_once_pushes_and_exits(client, controller):
+def test_tuner_node_tunes_once_pushes_and_exits(capsys, client, controller):
     args = ["--ros-args", "-p", "population:=6", "-p", "iterations:=2", "-p", "t_final:=3.0", "-p", "seed:=8"]
     done = run("-m", "sso_tuner.tuner_node", *args, "-p", "push:=true", "-p", f"push_timeout:={TIMEOUT_S}")
     assert done.returncode == 0, done.stderr
@@ -100,7 +101,7 @@ def test_tuner_node_tunes_once_pushes_and_exits(client, controller):
     assert logged["seed"] == 8 and logged["population"] == 6 and logged["t_final"] == 3.0
     assert gains(client, controller) == {"k1": logged["k1"], "k2": 0.0, "k3": logged["k3"]}
     # The node runs the same tuning as the command line.
-    cli = json.loads(run("-m", "sso_tuner", "tune", *SHORT, "--seed", "8", "--json").stdout)
+    cli = json.loads(in_process(capsys, "tune", *SHORT, "--seed", "8", "--json")[1])
     assert (cli["k1"], cli["k3"], cli["tss"]) == (logged["k1"], logged["k3"], logged["tss"])
 
 
