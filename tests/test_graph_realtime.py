@@ -97,6 +97,8 @@ def test_priorities_below_the_ring():
 
 def test_fifo_by_default_in_real_time_only():
     assert RunConfig().fifo_priority == DEFAULT_PRIORITY
+    assert RunConfig(layout="separate").fifo_priority == 0  # three ring processes above the recorder starved it
+    assert RunConfig(layout="separate", priority=20).fifo_priority == 20
     assert RunConfig(rtf=0.0).fifo_priority == 0
     assert RunConfig(priority=0).fifo_priority == 0
     with pytest.raises(ValueError, match="--priority needs"):

@@ -160,7 +160,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         default=None,
         metavar="0..99",
         help=f"real time only: run the ring nodes and the launcher under SCHED_FIFO at this priority (default "
-        f"{DEFAULT_PRIORITY}, 0: none); refused without the right, which the summary says",
+        f"{DEFAULT_PRIORITY} composed, 0 separate; 0: none); refused without the right, which the summary says",
     )
     parser.add_argument(
         "--lock-memory",

@@ -52,7 +52,7 @@ class RunConfig:
     enable_at: float = 20.0
     window: int = DEFAULT_WINDOW
     lead: int = DEFAULT_LEAD
-    priority: int | None = None  # SCHED_FIFO priority of the ring in real time; None: DEFAULT_PRIORITY
+    priority: int | None = None  # SCHED_FIFO priority of the ring in real time; None: see fifo_priority
     lock_memory: bool = False  # real time: the ring's processes mlockall their memory
     pin_cpus: bool = False  # real time: the ring's processes on one CPU, everything else on the others
     discovery_window_s: float = DISCOVERY_S
@@ -121,10 +121,13 @@ class RunConfig:
 
     @property
     def fifo_priority(self) -> int:
-        """The ring's SCHED_FIFO priority (0: none): ``priority``, by default ``DEFAULT_PRIORITY`` in real time."""
+        """The ring's SCHED_FIFO priority (0: none): ``priority``, by default ``DEFAULT_PRIORITY`` in real time in
+        the composed layout. Not by default in the separate one: three ring processes above everything else on two
+        cores starved the recorder (20-s 1-kHz runs with --record on the quiet machine: 2 of 3 lost 196-5,758
+        messages a topic; with --priority 0, 3 of 3 whole)."""
         if self.priority is not None:
             return self.priority
-        return DEFAULT_PRIORITY if self.rtf > 0 else 0
+        return DEFAULT_PRIORITY if self.rtf > 0 and self.layout == "composed" else 0
 
     @property
     def remote_nodes(self) -> tuple[str, ...]:
