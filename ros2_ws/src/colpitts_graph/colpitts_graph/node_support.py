@@ -35,6 +35,7 @@ from std_msgs.msg import Header
 
 from colpitts_core.cli_support import check_ros_domain_id
 from colpitts_core.scratch import ScratchDirectoryError
+from colpitts_graph.dds_profile import use_graph_profile
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.identity import PublisherIdentity
 from colpitts_graph.realtime import lock_memory_if_asked
@@ -268,6 +269,7 @@ def spin_nodes(node_classes: Sequence[Callable[[], Node]], args: list[str] | Non
     stop_requested = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    use_graph_profile()  # the middleware's settings of the graph (colpitts_graph.dds_profile), read at init
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     try:

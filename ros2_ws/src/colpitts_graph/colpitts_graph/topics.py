@@ -8,7 +8,8 @@ the slave, so at most that many samples of a topic are ever unacknowledged by
 a node of the ring). The depth must also outlast the middleware's repair of a
 sample the transport dropped on the way to a reader outside the ring (a
 recorder): the reader asks for it again only after the writer's next heartbeat
-(Fast DDS: every 3 s), and keep-last would push the sample out first. With
+(Fast DDS's default: every 3 s; 50 ms in the graph's node processes,
+``colpitts_graph.dds_profile``), and keep-last would push the sample out first. With
 depth 1000 a hole of a few samples in a recorder's /clock or /master/state at
 ~1,300 steps/s was never repaired; it was dropped exactly when the writer had
 published 1000 more. 10,000 is over 3 s at the as-fast-as-possible rate (and

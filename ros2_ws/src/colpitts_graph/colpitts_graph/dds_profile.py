@@ -1,0 +1,27 @@
+"""The graph's Fast DDS profile: middleware settings that rclpy's QoS cannot express, for the node processes.
+
+``fastdds_profiles.xml`` (next to this module) is the default DataWriter profile
+of every node process of the graph (``use_graph_profile``, called by
+``colpitts_graph.node_support.spin_nodes`` before ``rclpy.init``): a writer
+heartbeat period of 50 ms instead of Fast DDS's 3 s (the file says why). It
+changes when the middleware acknowledges and repairs samples, nothing a
+subscriber or a recorder sees: topics, types and QoS (rmw_fastrtps applies the
+node's history, depth, reliability and durability over the profile) stay.
+
+A profile the user names in ``FASTRTPS_DEFAULT_PROFILES_FILE`` (Fast DDS 2.x's
+variable) is theirs and is used instead, as it is.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILES_FILE = Path(__file__).with_name("fastdds_profiles.xml")
+
+
+def use_graph_profile() -> str:
+    """Make ``PROFILES_FILE`` this process's Fast DDS default profile unless ``PROFILES_ENV`` names one already;
+    the profile file in force. Before the middleware starts (``rclpy.init``): Fast DDS reads it once."""
+    return os.environ.setdefault(PROFILES_ENV, str(PROFILES_FILE))
