@@ -24,7 +24,9 @@ and timers (the heartbeat) are seen only by a wait. With one node per process
 a sweep could find nothing the wait did not report, and it is skipped.
 
 A node with ``next_deadline()`` (a ``time.perf_counter()`` value or None) and
-``on_deadline()`` methods is woken at those times (the master's pacing).
+``on_deadline()`` methods is woken at those times (the master's pacing). The
+due deadlines are served first in a turn; in a container what they published
+is swept in the same turn, so a paced step costs one wait, not two.
 
 With ``COLPITTS_STALL_TRACE=DIR`` in the environment each slow turn of the loop
 is time-stamped, phase by phase (``colpitts_graph.stall_trace``); off, it costs
@@ -135,17 +137,24 @@ class Spinner:
         if trace is not None:
             marks, ran = [start, time.perf_counter()], []
         other = bool(wait_set.get_ready_entities("service") or wait_set.get_ready_entities("client"))
-        took = _take_all([take for i, take in enumerate(self._takes) if wait_set.is_ready("subscription", i)])
-        sweep_until = time.perf_counter() + SWEEP_BUDGET_S
-        while took and self._sweep and time.perf_counter() < sweep_until:
-            took = _take_all(self._takes)
-        if trace is not None:
-            marks.append(time.perf_counter())
+        paced = False
         if self._paced:
             now = time.perf_counter()
             for node in self._paced:
                 if (due := node.next_deadline()) is not None and now >= due:
                     node.on_deadline()
+                    paced = True
+        if trace is not None:
+            marks.append(time.perf_counter())
+        # What a paced publish set off is in this process's queues already: in a container it is swept at once,
+        # not after another wait (a wait-set build and wait cost more than the sweep's takes).
+        if paced and self._sweep:
+            took = _take_all(self._takes)
+        else:
+            took = _take_all([take for i, take in enumerate(self._takes) if wait_set.is_ready("subscription", i)])
+        sweep_until = time.perf_counter() + SWEEP_BUDGET_S
+        while took and self._sweep and time.perf_counter() < sweep_until:
+            took = _take_all(self._takes)
         if trace is not None:
             marks.append(time.perf_counter())
         for i, handle in enumerate(self._timer_handles):

@@ -8,7 +8,7 @@ in the run summary (publish times on CLOCK_MONOTONIC, as ``perf_counter``
 here) can be matched with its cause:
 
 - the turn's phases: how late the wait returned past its deadline, and how long
-  the takes, the paced publish, the timers and the fallback executor took;
+  the paced publish, the takes, the timers and the fallback executor took;
 - the spin thread's run-queue delay in the turn (``/proc/thread-self/schedstat``:
   runnable but not running, i.e. preempted by another thread or process), and its
   involuntary / voluntary context switches and page faults (``getrusage``);
@@ -35,8 +35,8 @@ FIELDS = (
     "t",  # perf_counter at the turn's start
     "wake_late_ms",  # the wait returned this long after the deadline it was given (0: woke by a message)
     "wait_ms",
-    "take_ms",
     "paced_ms",
+    "take_ms",
     "timers_ms",
     "other_ms",
     "runq_ms",  # run-queue delay of the spin thread in the turn
@@ -83,7 +83,7 @@ class StallTrace:
         return runq_ns, usage.ru_nivcsw, usage.ru_nvcsw, usage.ru_minflt, usage.ru_majflt
 
     def turn(self, marks: list[float], wake_late_s: float, callbacks: list[str]) -> None:
-        """One turn: ``marks`` = perf_counter at its start, after the wait, the takes, the paced publish, the
+        """One turn: ``marks`` = perf_counter at its start, after the wait, the paced publish, the takes, the
         timers, and its end; ``wake_late_s``: past the wait's own deadline (0 when a message woke it)."""
         counters = self._counters()
         phases = [b - a for a, b in itertools.pairwise(marks)]
