@@ -6,7 +6,10 @@ the same process (the composed layout's case, RING_QOS): filling and publishing 
 publishing bytes, and taking a message object and reading its fields vs taking bytes (``raw=True``) and decoding.
 And the whole step: the composed ring (master, slave, controller, publish logs on) spun in this process as fast as
 possible, the main thread's CPU time per step (that thread does the publishes, takes and intra-process deliveries;
-CPU time, so a busy machine inflates it less than a wall-clock rate), per 500-step segment.
+CPU time, so a busy machine inflates it less than a wall-clock rate), per 500-step segment. And the controller node
+alone under each law (issue 20), fed an offline run's states as bytes, as its subscriptions give them, with a
+reader of its inputs and estimates in the same process: its CPU time per step (take and decode, the law, the
+publishes), the laws interleaved round by round.
 """
 
 from __future__ import annotations
@@ -21,12 +24,18 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_srvs.srv import SetBool, Trigger
 
 from backstepping_controller.controller_node import ControllerNode
+from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN, adaptive_law
+from colpitts_core.conditions import Conditions, with_mismatch
+from colpitts_core.gains import PAPER_GAINS
+from colpitts_core.model import PAPER_PARAMS
+from colpitts_core.scenario import Scenario
+from colpitts_core.simulate import simulate
 from colpitts_graph.cdr import OSCILLATOR_STATE
-from colpitts_graph.node_support import set_stamp
+from colpitts_graph.node_support import set_stamp, stamp
 from colpitts_graph.spinner import Spinner
-from colpitts_graph.topics import RING_QOS
+from colpitts_graph.topics import CONTROL_TOPIC, ESTIMATES_TOPIC, RING_QOS
 from colpitts_master.master_node import MasterNode
-from colpitts_msgs.msg import OscillatorState
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates
 from colpitts_slave.slave_node import SlaveNode
 
 BATCH = 2000  # messages per round, well inside RING_QOS's depth
@@ -34,6 +43,8 @@ ROUNDS = 7
 STATE = (0.25, -1.5, 3.0)
 RING_STEPS = 10_000
 SEGMENT_STEPS = 500
+CONTROLLER_STEPS = 5000
+CONTROLLER_ROUNDS = 5
 
 
 def _per_message_us(rounds: list[float]) -> float:
@@ -158,10 +169,63 @@ def _ring_step_row() -> None:
     )
 
 
+def _controller_step(law: str, master: list, slave: list) -> float:
+    """The controller node's CPU time per step (s) under ``law``, fed ``master`` and ``slave`` (encoded states)."""
+    estimates_readers = 1 if law == "adaptive" else 0
+    rclpy.init(args=["--ros-args", "-p", f"law:={law}", "-p", f"estimates_min_subscribers:={estimates_readers}"])
+    controller, reader = ControllerNode(), rclpy.create_node("bench_controller_reader")
+    reader.create_subscription(ControlInput, CONTROL_TOPIC, lambda _: None, RING_QOS, raw=True)
+    reader.create_subscription(ParameterEstimates, ESTIMATES_TOPIC, lambda _: None, RING_QOS, raw=True)
+    spinner = Spinner([controller, reader])
+    try:
+        controller.on_enable(SetBool.Request(data=True), SetBool.Response())
+        controller.on_master_state(master[0])
+        controller.on_slave_state(slave[0])
+        while controller.status()[2]["step"] == 0:  # U_0 waits for the reader's subscriptions to match
+            spinner.spin_once(0.01)
+        cpu = time.thread_time()
+        for j in range(1, len(master)):
+            controller.on_master_state(master[j])
+            controller.on_slave_state(slave[j])
+        return (time.thread_time() - cpu) / (len(master) - 1)
+    finally:
+        spinner.close()
+        controller.destroy_node()
+        reader.destroy_node()
+        rclpy.shutdown()
+
+
+def _controller_step_rows() -> None:
+    """The controller alone, per step, under each law (the adaptive one with a slave whose a, d are off, so that
+    its estimates move), interleaved; the states are an offline run's, so the node computes what it would in the
+    ring."""
+    conditions = Conditions(slave_params=with_mismatch(PAPER_PARAMS, (0.1, 0.0, 0.0, 0.05, 0.0)))
+    scenario = Scenario(dt=1e-3, t_final=CONTROLLER_STEPS * 1e-3, conditions=conditions, law=adaptive_law())
+    run = simulate(scenario, PAPER_GAINS)
+    encode_master, encode_slave = OSCILLATOR_STATE.encoder("master"), OSCILLATOR_STATE.encoder("slave")
+    times = [k * scenario.dt for k in range(CONTROLLER_STEPS)]
+    master = [encode_master(*stamp(t), k, t, *run.master[k]) for k, t in enumerate(times)]
+    slave = [encode_slave(*stamp(t), k, t, *run.slave[k]) for k, t in enumerate(times)]
+    steps: dict[str, list[float]] = {"paper": [], "adaptive": []}
+    for _ in range(CONTROLLER_ROUNDS):
+        for law in steps:
+            steps[law].append(_controller_step(law, master, slave))
+    paper, adaptive = (statistics.median(steps[law]) * 1e6 for law in ("paper", "adaptive"))
+    print(
+        f"\ncontroller node alone, {CONTROLLER_STEPS} steps, CPU per step (median of {CONTROLLER_ROUNDS} interleaved "
+        f"rounds): paper's law {paper:.1f} us, adaptive law (gain {DEFAULT_ADAPTATION_GAIN:g}, its estimates "
+        f"published) {adaptive:.1f} us, {adaptive / paper:.2f}x; rounds: paper "
+        + ", ".join(f"{t * 1e6:.1f}" for t in steps["paper"])
+        + "; adaptive "
+        + ", ".join(f"{t * 1e6:.1f}" for t in steps["adaptive"])
+    )
+
+
 def main() -> None:
     _codec_rows()
     _publish_take_rows()
     _ring_step_row()
+    _controller_step_rows()
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ from colpitts_analysis.cli import main
 from colpitts_analysis.commands import export, info, report
 from colpitts_analysis.run import extract_run, graph_namespace
 from colpitts_analysis.simulated_bag import write_trajectory_bag
+from colpitts_analysis.text import format_report
+from colpitts_core.adaptive import PAPER_LAW, adaptive_law
 from colpitts_core.conditions import Conditions, with_mismatch
 from colpitts_core.cost import tss
 from colpitts_core.gains import PAPER_GAINS
@@ -252,6 +254,29 @@ def test_report_replays_a_run_under_its_recorded_conditions(tmp_path, conditions
     # Replayed as if ideal, the same states are not the scheme's: the conditions are what makes them agree.
     ideal = dataclasses.replace(run, conditions=Conditions())
     assert not metrics.offline_twin(ideal)["max_state_difference"] <= 1e-9
+
+
+def test_report_replays_an_adaptive_run_with_its_estimates_and_a_live_gain_change_has_no_twin(tmp_path):
+    conditions = Conditions(delay_steps=1, slave_params=with_mismatch(PAPER_PARAMS, (0.1, 0.0, 0.0, 0.05, 0.0)))
+    scenario = Scenario(dt=1e-3, t_final=1.5, enable_at=0.5, conditions=conditions, law=adaptive_law(3.0))
+    trajectory = simulate(scenario, PAPER_GAINS)
+    write_trajectory_bag(tmp_path / "bag", trajectory)
+    run = extract_run(open_bag(tmp_path / "bag"))
+    assert run.law == adaptive_law(3.0) and run.adaptation_gain_changes() == [{"step": 0, "adaptation_gain": 3.0}]
+    np.testing.assert_array_equal(run.estimates, trajectory.estimates)
+    result = report(open_bag(tmp_path / "bag"))
+    assert result["law"] == {"name": "adaptive", "adaptation_gain": 3.0} and result["not_trustworthy"] is None
+    assert result["offline"]["max_state_difference"] == 0.0 and result["offline"]["max_estimate_difference"] == 0.0
+    assert "law: adaptive (docs/adaptive-law.md), adaptation gain 3" in format_report(result)
+    # Replayed under the paper's law, the same states are not the scheme's: the law is what makes them agree.
+    paper = dataclasses.replace(run, law=PAPER_LAW)
+    assert not metrics.offline_twin(paper)["max_state_difference"] <= 1e-9
+    # A gain set live while enabled (the estimates say from which step): no twin, as for a live k1 or k3.
+    gains = run.adaptation_gains.copy()
+    gains[1000:] = 1.0
+    changed = dataclasses.replace(run, adaptation_gains=gains)
+    assert metrics.offline_twin(changed) is None
+    assert changed.adaptation_gain_changes()[1:] == [{"step": 1000, "adaptation_gain": 1.0}]
 
 
 def test_a_split_bag_is_analysed_as_one(tmp_path):

@@ -43,6 +43,12 @@ def _one_line(err: str) -> str:
         (["--namespace", "/run/__x"], "is not a ROS namespace"),
         (["--save-states", f"{UNWRITABLE}/states.npz"], f"--save-states: cannot write {UNWRITABLE}/states.npz"),
         (["--record", f"{UNWRITABLE}/bag"], f"--record: cannot write {UNWRITABLE}/bag: Permission denied"),
+        (["--law", "frob"], "argument --law: invalid choice: 'frob'"),
+        (["--law", "adaptive", "--adaptation-gain", "-1"], "adaptation gain must be a finite number >= 0, got '-1'"),
+        (["--law", "adaptive", "--adaptation-gain", "nan"], "adaptation gain must be a finite number >= 0, got 'nan'"),
+        (["--law", "adaptive", "--adaptation-gain", "inf"], "adaptation gain must be a finite number >= 0, got 'inf'"),
+        (["--law", "adaptive", "--adaptation-gain", "abc"], "adaptation gain must be a finite number >= 0, got 'abc'"),
+        (["--adaptation-gain", "2"], "--adaptation-gain: the paper's law adapts nothing; use it with --law adaptive"),
     ],
 )
 def test_a_bad_option_is_one_line_exit_2_and_with_json_one_object_saying_so(argv, message, capsys):

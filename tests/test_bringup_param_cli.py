@@ -1,8 +1,9 @@
 """The parameter command and API against real nodes in separate processes, over DDS.
 
 Two targets: ``tests/param_target_node.py`` (the controller's parameter surface, fully known to the tests) and the
-real controller ``python -m backstepping_controller``. Every test that changes a value first sets its own baseline
-through the API, so the tests do not depend on their order.
+real controller ``python -m backstepping_controller`` (under the adaptive law, whose adaptation gain is live too).
+Every test that changes a value first sets its own baseline through the API, so the tests do not depend on their
+order.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def target(client: Node) -> Iterator[str]:
 
 @pytest.fixture(scope="module")
 def controller(client: Node) -> Iterator[str]:
-    command = [sys.executable, "-m", "backstepping_controller"]
+    command = [sys.executable, "-m", "backstepping_controller", "--ros-args", "-p", "law:=adaptive"]
     with parameter_node(client, command, CONTROLLER_NODE, timeout_s=TIMEOUT_S) as name:
         yield name
 
@@ -305,6 +306,24 @@ def test_controller_live_gain_set_and_rejections(client: Node, controller: str) 
     assert result.returncode == 1
     assert result.stderr.startswith("Setting parameter failed: Trying to set a read-only parameter")
     assert gains(client, controller) == {"k1": PAPER_GAINS.k1, "k2": PAPER_GAINS.k2, "k3": 2.0}
+
+
+@pytest.mark.parametrize(
+    ("value", "reason"),
+    [
+        ("-1.0", "Parameter adaptation_gain out of range Min: 0.0"),
+        ("nan", "Parameter adaptation_gain out of range Min: 0.0"),
+        ("abc", "Wrong parameter type, expected 'Type.DOUBLE' got 'Type.STRING'"),
+    ],
+)
+def test_controller_bad_adaptation_gain_is_refused_in_one_line(client: Node, controller: str, value, reason) -> None:
+    baseline(client, controller, adaptation_gain=2.5)
+    result = cli("set", controller, "adaptation_gain", value)
+    assert result.returncode == 1 and len(result.stderr.splitlines()) == 1
+    assert result.stderr.startswith(f"Setting parameter failed: {reason}")
+    assert get_parameters(client, target=controller, names=["adaptation_gain"], timeout_s=TIMEOUT_S) == {
+        "adaptation_gain": 2.5
+    }
 
 
 def test_controller_api_atomic_set(client: Node, controller: str) -> None:

@@ -56,6 +56,9 @@ def _refusal(path: str, *, namespace: str = "/") -> str:
         ("backstepping_controller", "sync_error_min_subscribers", "0", "set by the launcher"),
         ("backstepping_controller", "delay_steps", "2", "use --delay-steps"),
         ("colpitts_slave", "c", "20.0", "use --slave-params or --mismatch"),
+        ("backstepping_controller", "law", "adaptive", "use --law"),
+        ("/**", "adaptation_gain", "2.0", "use --adaptation-gain"),
+        ("backstepping_controller", "estimates_min_subscribers", "0", "set by the launcher"),
     ],
 )
 def test_what_the_launcher_owns_is_refused_in_one_line_naming_the_option(tmp_path, node, parameter, value, option):

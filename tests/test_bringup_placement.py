@@ -21,6 +21,7 @@ from colpitts_bringup.placement import (
     settings_message,
 )
 from colpitts_core import cli_support
+from colpitts_core.adaptive import adaptive_law
 from colpitts_core.conditions import Conditions
 from colpitts_core.model import ColpittsParams
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, SLAVE_NODE
@@ -61,6 +62,7 @@ def test_a_member_runs_the_drivers_settings_whatever_its_defaults():
         lead=4,
         master_x0=(1.0, 2.0, 3.0),
         conditions=Conditions(delay_steps=2, slave_params=ColpittsParams(a=31.0), noise_std=0.01, noise_seed=3),
+        law=adaptive_law(2.0),
         record_dir="bag",
         namespace="/run_a",
     )
@@ -69,7 +71,7 @@ def test_a_member_runs_the_drivers_settings_whatever_its_defaults():
     settings = DriverSettings.from_message(text)
     assert (settings.nodes, settings.host, settings.pid) == ((SLAVE_NODE, CONTROLLER_NODE), "b", 7)
     member = settings.member_config(RunConfig(nodes=(MASTER_NODE,), join=True, layout="separate"), given={})
-    shared = ("duration", "rate_hz", "rtf", "enable_at", "window", "lead", "master_x0", "slave_x0", "conditions")
+    shared = ("duration", "rate_hz", "rtf", "enable_at", "window", "lead", "master_x0", "slave_x0", "conditions", "law")
     assert {f: getattr(member, f) for f in shared} == {f: getattr(driver, f) for f in shared}
     assert member.record_dir == "bag" and member.namespace == "/run_a" and member.params_document == document
     assert member.nodes == (MASTER_NODE,) and member.layout == "separate" and member.join
@@ -81,6 +83,8 @@ def test_a_member_given_a_run_option_of_another_value_refuses_naming_both():
     assert settings.member_config(member, given={"rate_hz": 1000.0}).rate_hz == 1000.0  # the same: fine
     with pytest.raises(ValueError, match=r"--rate 500 \(the driver's: 1000\)"):
         settings.member_config(member, given={"rate_hz": 500.0})
+    with pytest.raises(ValueError, match=r"--law or --adaptation-gain \{'name': 'adaptive', 'adaptation_gain': 5.0\} "):
+        settings.member_config(member, given={"law": adaptive_law()})
     with pytest.raises(ValueError, match=r"the driver on b \(pid 7\) runs colpitts_slave itself"):
         settings.member_config(RunConfig(nodes=(SLAVE_NODE,), join=True), given={})
 

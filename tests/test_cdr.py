@@ -11,10 +11,22 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
-from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, SYNC_ERROR, MessageLayout, encode_clock
-from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
+from colpitts_graph.cdr import (
+    CONTROL_INPUT,
+    OSCILLATOR_STATE,
+    PARAMETER_ESTIMATES,
+    SYNC_ERROR,
+    MessageLayout,
+    encode_clock,
+)
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates, SyncError
 
-LAYOUTS = [(OSCILLATOR_STATE, OscillatorState), (CONTROL_INPUT, ControlInput), (SYNC_ERROR, SyncError)]
+LAYOUTS = [
+    (OSCILLATOR_STATE, OscillatorState),
+    (CONTROL_INPUT, ControlInput),
+    (SYNC_ERROR, SyncError),
+    (PARAMETER_ESTIMATES, ParameterEstimates),
+]
 SPECIAL_FLOATS = [0.0, -0.0, math.nan, -math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
 # The nodes' own frame_ids, and every length modulo 8 (the body's alignment after the string).
 # The longest beyond the lengths whose body offset is looked up.

@@ -37,7 +37,7 @@ from colpitts_foxglove.bridge_node import AHEAD, UNREADABLE, FoxgloveBridge
 from colpitts_graph.node_support import set_stamp
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import CLOCK_TOPIC, CLOCK_TYPE, RECORDED_TOPICS, RING_QOS, VIEWED_TOPICS, absolute_name
-from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates, SyncError
 from colpitts_recorder.message_definitions import message_class, message_definition
 from colpitts_recorder.metadata import read_metadata
 
@@ -67,7 +67,7 @@ def bridge(request: pytest.FixtureRequest) -> Iterator[tuple[FoxgloveBridge, Nod
         rclpy.try_shutdown()
 
 
-def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError | Clock:
+def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | SyncError | ParameterEstimates | Clock:
     """Step k of ``topic`` at h, stamped with t_k, with a value that names its step (/clock: t_k)."""
     if topic == CLOCK_TOPIC:
         message = Clock()
@@ -77,6 +77,8 @@ def _message(topic: str, k: int, h: float) -> OscillatorState | ControlInput | S
         message = ControlInput(step=k, t=k * h, u=0.5 * k)
     elif topic == "/sync_error":
         message = SyncError(step=k, t=k * h, e1=-float(k))
+    elif topic == "/controller/estimates":
+        message = ParameterEstimates(step=k, t=k * h, a_hat=float(k))
     else:
         message = OscillatorState(step=k, t=k * h, x=float(k))
     set_stamp(message.header, k * h)
@@ -355,8 +357,10 @@ def _free_port() -> int:
 
 
 def test_a_run_with_foxglove_streams_every_topic_and_records_log_time_equal_stamp(tmp_path):
+    """Under the adaptive law, so that every viewed topic has messages: the estimates too."""
     port, bag = _free_port(), tmp_path / "bag"
     command = [sys.executable, "-m", "colpitts_bringup", "--duration", "2", "--rtf", "1", "--enable-at", "0.5"]
+    command += ["--law", "adaptive", "--mismatch", "0.05,0,0,0,0"]
     command += ["--foxglove", str(port), "--foxglove-rate", "50", "--record", str(bag), "--json", *PRIVATE_DOMAIN]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -97,6 +97,9 @@ def test_a_parameter_the_node_does_not_have_is_named_not_ignored():
     [
         (ControllerNode, "noise_std:=-1.0", "Parameter noise_std out of range Min: 0.0"),
         (ControllerNode, "delay_steps:=-2", "Parameter delay_steps out of range. Min: 0"),
+        (ControllerNode, "law:=frob", "invalid law: law must be one of paper, adaptive, got 'frob'"),
+        (ControllerNode, "adaptation_gain:=-1.0", "Parameter adaptation_gain out of range Min: 0.0"),
+        (ControllerNode, "adaptation_gain:=2.0", "invalid law: the paper's law adapts nothing: adaptation gain"),
         (SlaveNode, "c:=0.0", "slave parameter c must be > 0, got 0.0"),
     ],
 )

@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/OscillatorState.msg"
   "msg/ControlInput.msg"
   "msg/SyncError.msg"
+  "msg/ParameterEstimates.msg"
   "srv/PublishLogChunk.srv"
   DEPENDENCIES std_msgs
 )

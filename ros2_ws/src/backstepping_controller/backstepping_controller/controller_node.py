@@ -23,23 +23,32 @@ step j give the input of step j + d, U_{j+d} = law(M~_j, S~_j) once j >= k_on
 controller's measurements: the ring pipelines. With ``noise_std`` > 0 the law
 sees M_j, S_j plus the core's seeded measurement noise of step j. "Steps" of
 enabling and of the heartbeat are measurement steps j.
+
+The law (read-only parameter ``law``: ``paper``, the default, or ``adaptive``; docs/adaptive-law.md): under the
+adaptive law the controller runs the core's ``AdaptiveLoop``, as ``simulate`` does, so that the estimates are
+part of the loop's state, updated once per active step from the input applied over the slave's last step, and
+publishes the estimates each U_k was computed with on controller/estimates (one message per U_k, while the topic
+has subscribers). Its identifier gain ``adaptation_gain`` is live, validated by the core's ``Law`` as the gains
+are by ``check_gains`` (under the paper's law it must stay 0). While the controller is off the estimates hold.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
 
+from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN, LAWS, AdaptiveLoop, InvalidLawError, Law
 from colpitts_core.conditions import NOISE_BLOCK, Conditions, measurement_noise
 from colpitts_core.control import control_input
 from colpitts_core.gains import PAPER_GAINS, InvalidGainsError, check_gains, gain_ranges
 from colpitts_core.model import PAPER_PARAMS
-from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, SYNC_ERROR
+from colpitts_graph.cdr import CONTROL_INPUT, OSCILLATOR_STATE, PARAMETER_ESTIMATES, SYNC_ERROR
 from colpitts_graph.descriptors import declare_described
 from colpitts_graph.heartbeat import Status
 from colpitts_graph.node_support import (
@@ -56,6 +65,7 @@ from colpitts_graph.ring_node import RingNode
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    ESTIMATES_TOPIC,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     RING_DEPTH,
@@ -64,10 +74,12 @@ from colpitts_graph.topics import (
     SLAVE_STATE_TOPIC,
     SYNC_ERROR_TOPIC,
 )
-from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates, SyncError
 
-# An upper end for k3's advertised range: FloatingPointRange needs one; the law itself only needs k3 >= 0.
+# An upper end for k3's and the adaptation gain's advertised ranges: FloatingPointRange needs one; the law itself
+# only needs k3 >= 0 and gamma >= 0.
 K3_MAX = 1e6
+ADAPTATION_GAIN_MAX = 1e6
 CONNECT_POLL_S = 0.005
 # How often the controller looks whether sync_error has subscribers: publishing it costs 8 us a step with nobody
 # listening (most of it rclpy's message conversion), 8 % of a step as fast as possible; looking costs 1 us.
@@ -79,6 +91,7 @@ _DESCRIPTIONS = {
     "k3": "Backstepping gain k3 >= 0 on w3 = e1 (section 3); applied from the next step.",
 }
 _RANGES = gain_ranges(b=PAPER_PARAMS.b, k3_max=K3_MAX)
+GAINS = ("k1", "k2", "k3")
 
 
 def enable_response(*, enable: bool, enabled_from: int | None, next_step: int, dt: float) -> tuple[int | None, str]:
@@ -123,9 +136,13 @@ class ControllerNode(RingNode):
         )
         self._conditions = self._declare_conditions()
         self._delay = self._conditions.delay_steps
+        self._law = self._declare_law()
         self._noise_block, self._noise_rows = -1, []  # the block of measurement noise in use, as builtin floats
         self._sync_min_subscribers = declare_min_subscribers(
             self, SYNC_ERROR_TOPIC, name="sync_error_min_subscribers", default=0
+        )
+        self._estimates_min_subscribers = declare_min_subscribers(
+            self, ESTIMATES_TOPIC, name="estimates_min_subscribers", default=0
         )
         self._connected = False  # until /controller/u has its subscribers matched
         # While U_0 waits for those matches: when to check again (perf_counter s; None = not waiting). A fixed
@@ -134,9 +151,17 @@ class ControllerNode(RingNode):
         self._b = PAPER_PARAMS.b
         self._params = PAPER_PARAMS.as_tuple()
         try:
-            self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
+            self._gains = check_gains(*(self.get_parameter(n).value for n in GAINS), b=self._b)
         except InvalidGainsError as error:
             raise ValueError(f"invalid initial gains: {error}") from None
+        # The adaptive law's state (None under the paper's law) and the inputs U_{j-1} .. U_{j+d-1} published
+        # before U_{j+d}: the oldest is the one applied over the slave's last step, from which it learns.
+        self._adaptive = (
+            AdaptiveLoop(self._law, k1=self._gains[0], k3=self._gains[2], params=self._params, h=self._h)
+            if self._law.is_adaptive
+            else None
+        )
+        self._inputs: deque[float] = deque(maxlen=self._delay + 1)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
@@ -149,6 +174,9 @@ class ControllerNode(RingNode):
         self._pub = self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS)
         self._sync_pub = self.create_publisher(SyncError, SYNC_ERROR_TOPIC, RING_QOS)
         self._sync_listened = False  # whether sync_error has subscribers (looked at every LISTENER_CHECK_PERIOD_S)
+        # Made under either law, so that the graph's endpoints are the same; it publishes under the adaptive law.
+        self._estimates_pub = self.create_publisher(ParameterEstimates, ESTIMATES_TOPIC, RING_QOS)
+        self._estimates_listened = False
         steady_timer(self, LISTENER_CHECK_PERIOD_S, self._look_for_listeners)
         # Serialized both ways (colpitts_graph.cdr): the same messages on the wire, without rclpy's conversions.
         self.create_subscription(OscillatorState, MASTER_STATE_TOPIC, self.on_master_state, RING_QOS, raw=True)
@@ -156,8 +184,10 @@ class ControllerNode(RingNode):
         self.create_service(SetBool, "~/enable", self.on_enable)
         self._encode_control = CONTROL_INPUT.encoder("controller")
         self._encode_sync_error = SYNC_ERROR.encoder("controller")
+        self._encode_estimates = PARAMETER_ESTIMATES.encoder("controller")
         self._publish_control = serialized_publish(self._pub)
         self._publish_sync = serialized_publish(self._sync_pub)
+        self._publish_estimates = serialized_publish(self._estimates_pub)
 
     def _declare_conditions(self) -> Conditions:
         """Declare ``delay_steps``, ``noise_std`` and ``noise_seed`` (read-only: the run's replay needs them fixed)
@@ -186,9 +216,33 @@ class ControllerNode(RingNode):
             ),
         )
 
+    def _declare_law(self) -> Law:
+        """Declare ``law`` (read-only) and ``adaptation_gain`` (live; by default 0 under the paper's law, which adapts
+        nothing, ``DEFAULT_ADAPTATION_GAIN`` under the adaptive law) and return them as a validated core ``Law``."""
+        name = declare_described(
+            self,
+            "law",
+            "paper",
+            f"The control law, one of {', '.join(LAWS)}: the paper's (section 3, step 3) or the adaptive one "
+            "(docs/adaptive-law.md), whose estimates go to controller/estimates.",
+        )
+        gain = declare_described(
+            self,
+            "adaptation_gain",
+            DEFAULT_ADAPTATION_GAIN if name == "adaptive" else 0.0,
+            "The adaptive law's identifier gain gamma >= 0 (0 under the paper's law); applied from the next step.",
+            value_range=(0.0, ADAPTATION_GAIN_MAX),
+            read_only=False,
+        )
+        try:
+            return Law(name=name, adaptation_gain=gain)
+        except InvalidLawError as error:
+            raise ValueError(f"invalid law: {error}") from None
+
     def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Accept a set of gains only if, together with the unchanged ones, they are admissible."""
-        gains = dict(zip(("k1", "k2", "k3"), self._gains))
+        """Accept a set of gains only if, together with the unchanged ones, they are admissible, and an adaptation
+        gain only if the law takes it."""
+        gains = dict(zip(GAINS, self._gains))
         for parameter in parameters:
             if parameter.name in gains:
                 gains[parameter.name] = parameter.value
@@ -197,13 +251,27 @@ class ControllerNode(RingNode):
         except InvalidGainsError as error:
             self.get_logger().warning(f"rejected gains: {error}; keeping k1, k2, k3 = {self._gains}")
             return SetParametersResult(successful=False, reason=str(error))
+        for parameter in parameters:
+            if parameter.name == "adaptation_gain":
+                try:
+                    Law(name=self._law.name, adaptation_gain=parameter.value)
+                except InvalidLawError as error:
+                    self.get_logger().warning(f"rejected {error}; keeping {self._law.adaptation_gain}")
+                    return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
     def on_parameters_set(self, parameters: list[Parameter]) -> None:
-        """The gains were accepted: use them from the next step on."""
-        if any(p.name in ("k1", "k2", "k3") for p in parameters):
-            self._gains = check_gains(*(self.get_parameter(n).value for n in ("k1", "k2", "k3")), b=self._b)
+        """The gains (or the adaptation gain) were accepted: use them from the next step on."""
+        if any(p.name in GAINS for p in parameters):
+            self._gains = check_gains(*(self.get_parameter(n).value for n in GAINS), b=self._b)
+            if self._adaptive is not None:
+                self._adaptive.set_gains(self._gains[0], self._gains[2])
             self.get_logger().info(f"gains k1, k2, k3 = {self._gains} from step {self._next_step}")
+        if any(p.name == "adaptation_gain" for p in parameters):
+            self._law = Law(name=self._law.name, adaptation_gain=self.get_parameter("adaptation_gain").value)
+            if self._adaptive is not None:
+                self._adaptive.law = self._law
+            self.get_logger().info(f"adaptation gain {self._law.adaptation_gain:g} from step {self._next_step}")
 
     def on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         """Enable (data = true) or disable the controller from the next step it computes (enabling: from
@@ -271,8 +339,14 @@ class ControllerNode(RingNode):
                 self._heartbeat.publish()  # at once: the caller may be waiting to hear that the ring is here
                 return
             if not self._connected:
-                gap = connection_gap(self, self._pub, min_subscribers=self._min_subscribers) or connection_gap(
-                    self, self._sync_pub, min_subscribers=self._sync_min_subscribers
+                gap = (
+                    connection_gap(self, self._pub, min_subscribers=self._min_subscribers)
+                    or connection_gap(self, self._sync_pub, min_subscribers=self._sync_min_subscribers)
+                    or (
+                        connection_gap(self, self._estimates_pub, min_subscribers=self._estimates_min_subscribers)
+                        if self._adaptive is not None
+                        else None
+                    )
                 )
                 if gap is not None:
                     self._retry_at = time.perf_counter() + CONNECT_POLL_S  # retried from on_deadline
@@ -293,9 +367,15 @@ class ControllerNode(RingNode):
                 if self._conditions.noise_std > 0.0:
                     wxm, wym, wzm, wxs, wys, wzs = self._noise(j)
                     xm, ym, zm, xs, ys, zs = xm + wxm, ym + wym, zm + wzm, xs + wxs, ys + wys, zs + wzs
-                k1, _, k3 = self._gains
-                u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._params)
+                if self._adaptive is not None:
+                    # The input applied over the slave's step j - 1 -> j: U_{j-1}, the oldest of those published.
+                    u = self._adaptive.input(xm, ym, zm, xs, ys, zs, self._inputs[0] if j > 0 else 0.0)
+                else:
+                    k1, _, k3 = self._gains
+                    u = control_input(xm, ym, zm, xs, ys, zs, k1, k3, self._params)
                 check_finite(self, "control input", j, (u,))
+            elif self._adaptive is not None:
+                self._adaptive.pause()
             self._next_step = j + 1
             self._publish(j + self._delay, u, enabled, measured=j)
             if self._sync_listened:  # after U: the slave is not kept waiting for it
@@ -317,6 +397,12 @@ class ControllerNode(RingNode):
         # Logged before publishing: a run counts as complete once its messages were received.
         self._log.append(time.perf_counter(), k, measured, u, enabled, k1, k2, k3)
         self._publish_control(self._encode_control(*stamp(t), k, t, u, enabled, k1, k2, k3))
+        if self._adaptive is not None:
+            self._inputs.append(u)
+            if self._estimates_listened:
+                a_hat, b_hat, c_hat, d_hat = self._adaptive.estimates
+                gamma = self._adaptive.law.adaptation_gain
+                self._publish_estimates(self._encode_estimates(*stamp(t), k, t, a_hat, b_hat, c_hat, d_hat, gamma))
 
     def _publish_sync_error(self, j: int, e1: float, e2: float, e3: float) -> None:
         t = j * self._h
@@ -324,6 +410,7 @@ class ControllerNode(RingNode):
 
     def _look_for_listeners(self) -> None:
         self._sync_listened = self._sync_pub.get_subscription_count() > 0
+        self._estimates_listened = self._estimates_pub.get_subscription_count() > 0
 
 
 def main(args: list[str] | None = None) -> int:

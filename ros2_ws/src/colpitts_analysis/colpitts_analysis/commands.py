@@ -24,7 +24,7 @@ from colpitts_analysis.figures import write_figures
 from colpitts_analysis.run import BagRun, extract_run, gain_events, graph_topic
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.run_record import tss_after_enable
-from colpitts_graph.topics import CONTROL_TOPIC, MASTER_NODE, MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
+from colpitts_graph.topics import CONTROL_TOPIC, ESTIMATES_TOPIC, MASTER_NODE, MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC
 from colpitts_recorder.metadata import RECOVERED_KEY, STOPPED_EARLY_KEY, UNPLACED_KEY
 
 
@@ -58,7 +58,7 @@ def recording(bag: Bag) -> dict[str, Any]:
 def incomplete(bag: Bag, run: BagRun | None) -> list[str]:
     """Why the bag holds less of the run than the run stated: an early stop of the recorder, and for a
     synchronisation run states that do not cover steps 0..N of the master's ``steps`` N (run_parameters) and
-    control inputs missing of U_0..U_{N-1}."""
+    control inputs missing of U_0..U_{N-1}, and under the adaptive law their estimates."""
     reasons = []
     stopped = bag.metadata.custom_data.get(STOPPED_EARLY_KEY)
     if stopped:
@@ -76,6 +76,13 @@ def incomplete(bag: Bag, run: BagRun | None) -> list[str]:
         missing = n - int(np.count_nonzero((held >= 0) & (held < n)))
         if missing:
             reasons.append(f"{control_topic} lacks {missing} of the run's {n} control inputs U_0..U_{n - 1}")
+    if run.law.is_adaptive:
+        held = run.estimate_steps
+        missing = n - int(np.count_nonzero((held >= 0) & (held < n)))
+        if missing:
+            reasons.append(
+                f"{graph_topic(bag, ESTIMATES_TOPIC)} lacks {missing} of the estimates of the run's {n} control inputs"
+            )
     return reasons
 
 
@@ -88,6 +95,8 @@ def _run_facts(run: BagRun) -> dict[str, Any]:
         "enable_step": k_on,
         "enable_t": None if k_on is None else k_on * run.dt,
         "gain_changes": run.gain_changes(),
+        "law": run.law.record(),
+        "adaptation_gain_changes": run.adaptation_gain_changes(),
         "notes": run.notes,
     }
 
@@ -132,8 +141,8 @@ TWIN_TOLERANCE = 1e-9  # relative: a recorded run of the scheme equals its offli
 
 def untrustworthy(run: BagRun, twin: dict[str, float] | None) -> list[str]:
     """Why the recorded run cannot be taken as the scheme's: a publisher that was not the run's, repeated steps,
-    or states the offline twin does not reproduce (only checked where there is a twin: one set of gains while
-    enabled)."""
+    or states (or the adaptive law's estimates) the offline twin does not reproduce (only checked where there is a
+    twin: one set of gains while enabled)."""
     reasons = list(run.foreign_publishers)
     reasons += [f"{topic} has {count} repeated step(s)" for topic, count in sorted(run.duplicates.items())]
     if twin is not None:
@@ -143,6 +152,13 @@ def untrustworthy(run: BagRun, twin: dict[str, float] | None) -> list[str]:
                 f"the states differ from the offline twin by up to {twin['max_state_difference']:.3g} "
                 f"(tolerance {TWIN_TOLERANCE * scale:.3g})"
             )
+        if "max_estimate_difference" in twin:
+            scale = max(1.0, float(np.max(np.abs(run.estimates), initial=0.0)))
+            if not twin["max_estimate_difference"] <= TWIN_TOLERANCE * scale:
+                reasons.append(
+                    f"the estimates differ from the offline twin's by up to {twin['max_estimate_difference']:.3g} "
+                    f"(tolerance {TWIN_TOLERANCE * scale:.3g})"
+                )
     return reasons
 
 

@@ -1,5 +1,6 @@
 """A recorded run as arrays (a ``colpitts_core.run_record.RunRecord``, as the launcher's), from a bag: the states
-per step, the control inputs, the gains and the conditions the nodes ran under.
+per step, the control inputs, the gains, the conditions and the law the nodes ran under, and the adaptive law's
+estimates.
 
 The step index in the messages, not the log time, places every sample: log
 times follow /clock as the recorder saw it and may lag a state by a step.
@@ -13,17 +14,20 @@ from typing import Any
 import numpy as np
 
 from colpitts_analysis.bag import Bag, BagError
+from colpitts_core.adaptive import PAPER_LAW, Law
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.model import PAPER_PARAMS
-from colpitts_core.run_record import RunRecord, gains_timeline
-from colpitts_graph.condition_parameters import conditions_from_parameters
+from colpitts_core.run_record import RunRecord, changes, gains_timeline
+from colpitts_graph.condition_parameters import conditions_from_parameters, law_from_parameters
 from colpitts_graph.topics import (
     CONTROL_INPUT_TYPE,
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    ESTIMATES_TOPIC,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
+    PARAMETER_ESTIMATES_TYPE,
     PARAMETER_EVENTS_TOPIC,
     RECORDED_PUBLISHERS_CHANNEL,
     RUN_PARAMETERS_TOPIC,
@@ -55,7 +59,9 @@ class BagRun(RunRecord):
     recorded) and one input per /controller/u message (``control_steps``). ``conditions``: the loop's, from the
     nodes' parameters as the run started (``run_parameters``); the record's delay is theirs. ``stated_steps``: the
     last step N the master was to publish (its ``steps`` parameter there), None if the bag does not say or it was
-    0 (run until stopped).
+    0 (run until stopped). ``law``: the controller's, from its parameters as the run started; under the adaptive
+    law ``estimates`` (M', 4) are the (a^, b^, c^, d^) the input of each of ``estimate_steps`` (M',) was computed
+    with, and ``adaptation_gains`` (M',) the identifier gain in force then (empty without estimates messages).
     """
 
     delay_steps: int = field(init=False)  # conditions.delay_steps
@@ -64,6 +70,10 @@ class BagRun(RunRecord):
     notes: list[str] = field(default_factory=list)
     duplicates: dict[str, int] = field(default_factory=dict)  # topic -> messages that repeated a step
     stated_steps: int | None = None
+    law: Law = PAPER_LAW
+    estimate_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    estimates: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    adaptation_gains: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # Publishers whose messages the bag may hold besides the run's own (the recorder's publishers channel), and
     # run_parameters events that cannot be told to be their node's own: one line each.
     foreign_publishers: list[str] = field(default_factory=list)
@@ -76,6 +86,12 @@ class BagRun(RunRecord):
         """Steps at which the (k1, k2, k3) used by the controller differ from the input before: [{step, k1, k2,
         k3}, ...]."""
         return [{key: change[key] for key in ("step", "k1", "k2", "k3")} for change in gains_timeline(self)]
+
+    def adaptation_gain_changes(self) -> list[dict[str, float]]:
+        """Steps at which the adaptation gain of the estimates differs from the step before: [{step,
+        adaptation_gain}, ...] (empty without estimates)."""
+        gains = self.adaptation_gains
+        return [{"step": int(self.estimate_steps[i]), "adaptation_gain": float(gains[i])} for i in changes(gains)]
 
 
 def _parameter_events(raw_log_time: int, event: Any, node: str) -> list[GainEvent]:
@@ -139,6 +155,20 @@ def run_conditions(parameters: dict[str, dict[str, Any]], namespace: str) -> Con
         raise BagError(f"the recorded node parameters are not a loop's conditions: {error}") from None
 
 
+def run_law(parameters: dict[str, dict[str, Any]], namespace: str) -> Law:
+    """The controller's law from its parameters as it started (the paper's if the bag does not say).
+
+    Raises
+    ------
+    BagError
+        If the recorded values are not a law.
+    """
+    try:
+        return law_from_parameters(parameters.get(absolute_name(CONTROLLER_NODE, namespace), {}))
+    except ValueError as error:  # InvalidLawError
+        raise BagError(f"the recorded controller parameters are not a law: {error}") from None
+
+
 def _level(value: Any) -> int:
     """A DiagnosticStatus level as a number (rclpy's ``byte`` is ``bytes``, a schema decoder's an int)."""
     return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
@@ -171,8 +201,9 @@ def _has_messages(bag: Bag, topic: str) -> bool:
 
 def extract_run(bag: Bag) -> BagRun:
     """The run of ``bag`` (one pass over the file); ``BagError`` if it has no usable master and slave states."""
-    master_topic, slave_topic, control_topic, controller = (
-        graph_topic(bag, name) for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, CONTROLLER_NODE)
+    master_topic, slave_topic, control_topic, estimates_topic, controller = (
+        graph_topic(bag, name)
+        for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, ESTIMATES_TOPIC, CONTROLLER_NODE)
     )
     bag.require_type(master_topic, OSCILLATOR_STATE_TYPE)
     bag.require_type(slave_topic, OSCILLATOR_STATE_TYPE)
@@ -183,6 +214,9 @@ def extract_run(bag: Bag) -> BagRun:
         topics.append(control_topic)
     else:
         notes.append(f"no {control_topic} messages: the controller's schedule is unknown")
+    if _has_messages(bag, estimates_topic):
+        bag.require_type(estimates_topic, PARAMETER_ESTIMATES_TYPE)
+        topics.append(estimates_topic)
     if _has_messages(bag, PARAMETER_EVENTS_TOPIC):
         topics.append(PARAMETER_EVENTS_TOPIC)
     run_parameters_topic = graph_topic(bag, RUN_PARAMETERS_TOPIC)
@@ -199,6 +233,7 @@ def extract_run(bag: Bag) -> BagRun:
     own_run_parameters: set[str] = set()
     states: dict[str, dict[int, tuple[float, float, float, float]]] = {master_topic: {}, slave_topic: {}}
     control: list[tuple[int, float, bool, float, float, float]] = []
+    estimates: dict[int, tuple[float, float, float, float, float]] = {}
     events: list[GainEvent] = []
     duplicates: dict[str, int] = {}
     control_seen: set[int] = set()
@@ -218,6 +253,11 @@ def extract_run(bag: Bag) -> BagRun:
                     own_run_parameters.update(kv.value for kv in status.values if kv.key == "node")
             continue
         step = int(m.step)
+        if raw.topic == estimates_topic:
+            if step in estimates:
+                duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
+            estimates[step] = (m.a_hat, m.b_hat, m.c_hat, m.d_hat, m.adaptation_gain)
+            continue
         if raw.topic == control_topic:
             if step in control_seen:
                 duplicates[raw.topic] = duplicates.get(raw.topic, 0) + 1
@@ -246,6 +286,8 @@ def extract_run(bag: Bag) -> BagRun:
     t = np.array([master[k][0] for k in contiguous])
     control.sort()
     columns = list(zip(*control, strict=True)) if control else [[]] * 6
+    estimate_steps = np.array(sorted(estimates), dtype=np.int64)
+    estimate_rows = np.array([estimates[k] for k in estimate_steps], dtype=float).reshape(-1, 5)
     return BagRun(
         dt=float((t[-1] - t[0]) / (contiguous[-1] - first)),
         first_step=first,
@@ -262,6 +304,10 @@ def extract_run(bag: Bag) -> BagRun:
         duplicates=duplicates,
         stated_steps=stated_steps(own_parameters, graph_namespace(bag)),
         foreign_publishers=foreign,
+        law=run_law(own_parameters, graph_namespace(bag)),
+        estimate_steps=estimate_steps,
+        estimates=estimate_rows[:, :4],
+        adaptation_gains=estimate_rows[:, 4],
     )
 
 

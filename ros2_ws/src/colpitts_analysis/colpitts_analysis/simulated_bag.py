@@ -2,10 +2,9 @@
 
 The bag looks like a recording of the node graph for the same schedule:
 /clock, /master/state, /slave/state and /controller/u per step (no
-/sync_error), log time = sim time t_k, and on run_parameters the master's
-``steps`` and the controller's and the slave's parameters that state the loop's conditions. It lets the
-analysis verbs be used on the offline simulator's output, and the tests check
-them on it.
+/sync_error; under the adaptive law /controller/estimates too), log time = sim time t_k, and on run_parameters
+the master's ``steps`` and the controller's and the slave's parameters that state the loop's conditions and law.
+It lets the analysis verbs be used on the offline simulator's output, and the tests check them on it.
 """
 
 from __future__ import annotations
@@ -28,9 +27,11 @@ from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
     DIAGNOSTIC_ARRAY_TYPE,
+    ESTIMATES_TOPIC,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
     OSCILLATOR_STATE_TYPE,
+    PARAMETER_ESTIMATES_TYPE,
     PARAMETER_EVENT_TYPE,
     RECORDED_PUBLISHERS_CHANNEL,
     RING_QOS,
@@ -41,7 +42,7 @@ from colpitts_graph.topics import (
     absolute_name,
     clock_topic,
 )
-from colpitts_msgs.msg import ControlInput, OscillatorState
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates
 from colpitts_recorder.bag_writer import BagWriter, WriterOptions
 from colpitts_recorder.message_definitions import message_definition
 from colpitts_recorder.metadata import BagMetadata, qos_dict
@@ -49,7 +50,7 @@ from colpitts_recorder.metadata import BagMetadata, qos_dict
 _NS = 1_000_000_000
 
 
-def _stamp(msg: OscillatorState | ControlInput | Clock, nanoseconds: int) -> None:
+def _stamp(msg: OscillatorState | ControlInput | ParameterEstimates | Clock, nanoseconds: int) -> None:
     stamp = msg.clock if isinstance(msg, Clock) else msg.header.stamp
     stamp.sec, stamp.nanosec = divmod(nanoseconds, _NS)
 
@@ -91,10 +92,11 @@ def write_trajectory_bag(
     scenario, gains = trajectory.scenario, trajectory.gains
     n = scenario.n_steps if last_step is None else last_step
     clock = clock_topic(namespace)
-    master_topic, slave_topic, control_topic, run_parameters_topic = (
+    master_topic, slave_topic, control_topic, estimates_topic, run_parameters_topic = (
         absolute_name(name, namespace)
-        for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, RUN_PARAMETERS_TOPIC)
+        for name in (MASTER_STATE_TOPIC, SLAVE_STATE_TOPIC, CONTROL_TOPIC, ESTIMATES_TOPIC, RUN_PARAMETERS_TOPIC)
     )
+    law = scenario.law
     topics = {
         clock: (CLOCK_TYPE, CLOCK_QOS),
         master_topic: (OSCILLATOR_STATE_TYPE, RING_QOS),
@@ -102,6 +104,8 @@ def write_trajectory_bag(
         control_topic: (CONTROL_INPUT_TYPE, RING_QOS),
         run_parameters_topic: (PARAMETER_EVENT_TYPE, RUN_PARAMETERS_QOS),
     }
+    if law.is_adaptive:
+        topics[estimates_topic] = (PARAMETER_ESTIMATES_TYPE, RING_QOS)
     with BagWriter(bag_dir, options) as writer:
         for topic, (type_name, qos) in topics.items():
             writer.add_topic(topic, message_definition(type_name), offered_qos_profiles=[qos_dict(qos)])
@@ -139,4 +143,18 @@ def write_trajectory_bag(
                 control.header.frame_id = "controller"
                 _stamp(control, t_ns)
                 writer.write(control_topic, serialize_message(control), log_time_ns=t_ns, publish_time_ns=t_ns)
+            if k < scenario.n_steps and law.is_adaptive:
+                a_hat, b_hat, c_hat, d_hat = (float(v) for v in trajectory.estimates[k])
+                estimates = ParameterEstimates(
+                    step=k,
+                    t=k * scenario.dt,
+                    a_hat=a_hat,
+                    b_hat=b_hat,
+                    c_hat=c_hat,
+                    d_hat=d_hat,
+                    adaptation_gain=law.adaptation_gain,
+                )
+                estimates.header.frame_id = "controller"
+                _stamp(estimates, t_ns)
+                writer.write(estimates_topic, serialize_message(estimates), log_time_ns=t_ns, publish_time_ns=t_ns)
     return writer.metadata

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from colpitts_core.condition_options import conditions_text
+from colpitts_core.adaptive import Law
+from colpitts_core.condition_options import conditions_text, law_text
 
 
 def _num(value: Any, fmt: str = ".6g") -> str:
@@ -51,6 +52,12 @@ def _run_lines(run: dict[str, Any]) -> list[str]:
         f"gains from step {g['step']:<8} k1 = {g['k1']:.6g}, k2 = {g['k2']:.6g}, k3 = {g['k3']:.6g}"
         for g in run["gain_changes"]
     ]
+    lines.append(law_text(Law(**run["law"])))
+    if Law(**run["law"]).is_adaptive:
+        lines += [
+            f"adaptation gain from step {g['step']:<8} {g['adaptation_gain']:.6g}"
+            for g in run["adaptation_gain_changes"]
+        ]
     lines += [f"note: {n}" for n in run["notes"]]
     return lines
 
@@ -106,10 +113,16 @@ def format_report(data: dict[str, Any]) -> str:
         f"final |e|                {data['final_error_norm']:.6g}",
         "offline simulator        "
         + (
-            "- (not comparable: not enabled, or the gains changed while enabled)"
+            "- (not comparable: not enabled, or the gains or the adaptation gain changed while enabled)"
             if offline is None
             else f"TSS {offline['tss_after_enable']:.10g}, max state difference "
-            f"{offline['max_state_difference']:.3g} (from step {offline['from_step']})"
+            f"{offline['max_state_difference']:.3g}"
+            + (
+                f", max estimate difference {offline['max_estimate_difference']:.3g}"
+                if "max_estimate_difference" in offline
+                else ""
+            )
+            + f" (from step {offline['from_step']})"
         ),
     ]
     lines += _untrustworthy(data)

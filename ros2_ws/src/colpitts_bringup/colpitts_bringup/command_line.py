@@ -24,7 +24,7 @@ from colpitts_core.cli_support import (
     finite_float,
     positive_int,
 )
-from colpitts_core.condition_options import add_condition_options, with_conditions
+from colpitts_core.condition_options import add_condition_options, add_law_options, law_from, with_conditions
 from colpitts_foxglove.bridge_node import (
     DEFAULT_HOST,
     DEFAULT_MAX_CLIENTS,
@@ -77,6 +77,7 @@ _RUN_OPTION_FIELDS = {
     "master_x0": "master_x0",
     "slave_x0": "slave_x0",
     **dict.fromkeys(("delay_steps", "slave_params", "mismatch", "noise_std", "noise_seed"), "conditions"),
+    **dict.fromkeys(("law", "adaptation_gain"), "law"),
 }
 
 
@@ -193,6 +194,7 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
     parser.add_argument("--master-x0", type=_state, metavar="X,Y,Z", help="master initial state")
     parser.add_argument("--slave-x0", type=_state, metavar="X,Y,Z", help="slave initial state")
     add_condition_options(parser)
+    add_law_options(parser)
     parser.add_argument("--save-states", metavar="FILE.npz", help="write the received states and inputs")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument(
@@ -284,7 +286,9 @@ def parse_args(argv: Sequence[str] | None) -> CommandLine:
         discovery=args.discovery,
         peers=args.peers or (),
     )
-    config = dataclasses.replace(config, conditions=with_conditions(config.scenario, args).conditions)
+    config = dataclasses.replace(
+        config, conditions=with_conditions(config.scenario, args).conditions, law=law_from(args)
+    )
     given_run_options = {field: getattr(config, field) for dest, field in _RUN_OPTION_FIELDS.items() if dest in given}
     warnings = []
     if config.foxglove_port is not None:  # before any process starts, not once the bridge fails to bind

@@ -10,6 +10,7 @@ from rclpy.validate_namespace import validate_namespace
 
 from colpitts_bringup.liveness import DEFAULT_HANG_TIMEOUT_S, HANG_TIMEOUT_RANGE_S
 from colpitts_bringup.params_file import check_params_file
+from colpitts_core.adaptive import PAPER_LAW, Law
 from colpitts_core.checks import integer, is_finite_real
 from colpitts_core.conditions import IDEAL, Conditions
 from colpitts_core.scenario import Scenario
@@ -69,6 +70,7 @@ class RunConfig:
     master_x0: tuple[float, ...] | None = None
     slave_x0: tuple[float, ...] | None = None
     conditions: Conditions = IDEAL
+    law: Law = PAPER_LAW  # the controller's law and its adaptation gain (--law, --adaptation-gain)
     # Placement (colpitts_bringup.placement): the ring nodes this launcher starts here; ``join``: a member of a run
     # whose driver (a launcher without --join, elsewhere) has the others and drives it.
     nodes: tuple[str, ...] = RING_NODES
@@ -114,6 +116,8 @@ class RunConfig:
         object.__setattr__(self, "nodes", tuple(node for node in RING_NODES if node in self.nodes))
         if self.discovery not in DISCOVERY_RANGES:
             raise ValueError(f"--discovery must be one of {', '.join(DISCOVERY_RANGES)}, got {self.discovery!r}")
+        if not isinstance(self.law, Law):
+            raise ValueError(f"law must be a colpitts_core.adaptive.Law, got {type(self.law).__name__}")
         self.scenario  # noqa: B018 - validates duration and enable time as whole steps
         object.__setattr__(self, "namespace", check_namespace(self.namespace))
         if self.params_file is not None:
@@ -137,5 +141,9 @@ class RunConfig:
     @property
     def scenario(self) -> Scenario:
         return Scenario(
-            dt=1.0 / self.rate_hz, t_final=self.duration, enable_at=self.enable_at, conditions=self.conditions
+            dt=1.0 / self.rate_hz,
+            t_final=self.duration,
+            enable_at=self.enable_at,
+            conditions=self.conditions,
+            law=self.law,
         )

@@ -23,6 +23,7 @@ from colpitts_graph.realtime import fifo_below
 from colpitts_graph.topics import (
     CONTROL_TOPIC,
     CONTROLLER_NODE,
+    ESTIMATES_TOPIC,
     FOXGLOVE_NODE,
     MASTER_NODE,
     MASTER_STATE_TOPIC,
@@ -50,8 +51,8 @@ def node_parameters(config: RunConfig) -> dict[str, dict]:
     Each node needs ``min_subscribers`` matches on its topic before it publishes; it keeps its publish log on its
     own host, in a directory of its own (the file may go to a node on another host), and the launcher pulls it over
     the node's ``~/publish_log`` service; the controller switches on exactly at the scenario's
-    enable step. The loop's conditions go to the nodes that realise them: the delay and the noise to the
-    controller, the slave's own parameters to the slave.
+    enable step. The loop's conditions go to the nodes that realise them: the delay, the noise and the law (with
+    its adaptation gain) to the controller, the slave's own parameters to the slave.
     """
     endpoints = expected_endpoints(recording=config.record_dir is not None, viewing=config.foxglove_port is not None)
     scenario = config.scenario
@@ -71,6 +72,7 @@ def node_parameters(config: RunConfig) -> dict[str, dict]:
     slave = parameters(SLAVE_NODE, SLAVE_STATE_TOPIC, config.slave_x0) | conditions[SLAVE_NODE]
     controller = parameters(CONTROLLER_NODE, CONTROL_TOPIC, None) | {
         "sync_error_min_subscribers": len(endpoints[SYNC_ERROR_TOPIC][1]),
+        "estimates_min_subscribers": len(endpoints[ESTIMATES_TOPIC][1]),
         "enable_step": scenario.enable_step,
         **conditions[CONTROLLER_NODE],
     }

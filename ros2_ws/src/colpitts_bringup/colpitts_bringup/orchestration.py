@@ -415,7 +415,8 @@ class RunDriver:
     def wait_for_recorder(self) -> None:
         """Keep the publishers alive until the recorder wrote every step: an exiting publisher takes its
         unacknowledged samples along. RunError if the recorder makes no progress for ``STALL_TIMEOUT_S``."""
-        expected, node = self.node.recorder_expected(self.config.scenario.n_steps), self.node
+        scenario, node = self.config.scenario, self.node
+        expected = node.recorder_expected(scenario.n_steps, adaptive=scenario.law.is_adaptive)
         last, progress_at = None, time.monotonic()
         while True:
             counts = json.loads(
@@ -621,6 +622,7 @@ def _launch(
         bag = str(Path(config.record_dir).resolve()) if config.record_dir is not None else None
         summary = summarize(facts, stats=stats, layout=config.layout, bag=bag)
         summary |= {"namespace": config.namespace, "conditions": conditions_record(config.conditions, dt=scenario.dt)}
+        summary["law"] = config.law.record()
         summary["nodes"] = placed
         summary["enable_response"] = driver.enable_message
         summary["realtime"] = realtime_record(driver.realtime, not_applied)

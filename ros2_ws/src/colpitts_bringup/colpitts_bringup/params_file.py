@@ -5,7 +5,7 @@ A ``--params-file`` document maps node names (or rcl's wildcards) to a
 ``ros__parameters`` mapping. The launcher passes the user's after its own, so
 it may set what users tune (the controller's gains, ``use_sim_time``), but not
 what the launcher owns: the step, the schedule, the initial states, the loop's
-conditions and its internal wiring are options of the launcher (or set by it),
+conditions, the law and its adaptation gain, and its internal wiring are options of the launcher (or set by it),
 which the summary states, and a run must be the run it describes.
 """
 
@@ -18,7 +18,7 @@ import stat
 import yaml
 
 from colpitts_bringup.supervisor import RING_NODES
-from colpitts_graph.condition_parameters import CONTROLLER_CONDITIONS, SLAVE_CONDITIONS
+from colpitts_graph.condition_parameters import CONTROLLER_CONDITIONS, CONTROLLER_LAW, SLAVE_CONDITIONS
 from colpitts_graph.topics import absolute_name
 
 # A --params-file for three nodes is a few hundred bytes; a bigger file is not one (e.g. --params /dev/zero, which
@@ -37,7 +37,10 @@ LAUNCHER_OPTIONS = {
     "lead": "--lead",
     **dict(zip(CONTROLLER_CONDITIONS, ("--delay-steps", "--noise-std", "--noise-seed"))),
     **dict.fromkeys(SLAVE_CONDITIONS, "--slave-params or --mismatch"),
-    **dict.fromkeys(("min_subscribers", "sync_error_min_subscribers", "publish_log"), SET_BY_LAUNCHER),
+    **dict(zip(CONTROLLER_LAW, ("--law", "--adaptation-gain"))),
+    **dict.fromkeys(
+        ("min_subscribers", "sync_error_min_subscribers", "estimates_min_subscribers", "publish_log"), SET_BY_LAUNCHER
+    ),
 }
 
 

@@ -29,6 +29,7 @@ import re
 from collections.abc import Mapping
 
 from colpitts_bringup.config import DISCOVERY_RANGES, RunConfig
+from colpitts_core.adaptive import Law
 from colpitts_core.conditions import Conditions
 from colpitts_core.model import ColpittsParams
 from colpitts_graph.topics import CONTROLLER_NODE, MASTER_NODE, RING_NODES, SLAVE_NODE
@@ -57,6 +58,7 @@ RUN_OPTIONS = {
     "master_x0": "--master-x0",
     "slave_x0": "--slave-x0",
     "conditions": "--delay-steps, --slave-params, --mismatch, --noise-std or --noise-seed",
+    "law": "--law or --adaptation-gain",
 }
 # What the driver alone has: a member given one of these refuses (the record, the live view, the parameter file
 # and the run's saved states are the driver's).
@@ -121,6 +123,7 @@ def settings_message(config: RunConfig, *, params_document: dict | None, host: s
     run's namespace), its nodes, host and pid."""
     settings = {field: getattr(config, field) for field in (*RUN_OPTIONS, *_WIRING)}
     settings["conditions"] = dataclasses.asdict(config.conditions)
+    settings["law"] = config.law.record()
     record = {"settings": settings, "params": params_document, "nodes": list(config.nodes), "host": host, "pid": pid}
     return json.dumps(record, allow_nan=False)
 
@@ -145,6 +148,7 @@ class DriverSettings:
             if conditions["slave_params"] is not None:
                 conditions["slave_params"] = ColpittsParams(**conditions["slave_params"])
             values["conditions"] = Conditions(**conditions)
+            values["law"] = Law(**values["law"])
             for field in ("master_x0", "slave_x0"):
                 values[field] = _tuple(values[field])
             return cls(values, record["params"], tuple(record["nodes"]), str(record["host"]), int(record["pid"]))
@@ -179,7 +183,7 @@ def _tuple(value: object) -> tuple[float, ...] | None:
 
 
 def _shown(value: object) -> str:
-    if isinstance(value, Conditions):
+    if isinstance(value, Conditions | Law):
         return str(dataclasses.asdict(value))
     if isinstance(value, tuple):
         return ",".join(f"{v:g}" for v in value)

@@ -133,6 +133,13 @@ def describe_setup(setup: dict) -> str:
     return Observed(setup["fifo_priority"], tuple(setup["cpus"]), setup["locked_kib"]).describe()
 
 
+def _law_text(law: dict | None) -> str:
+    """A summary's ``law`` entry (``Law.record``) in words."""
+    if law is None or law["name"] == "paper":
+        return "paper (section 3, step 3)"
+    return f"{law['name']}, adaptation gain {law['adaptation_gain']:g}"
+
+
 def format_text(summary: dict) -> str:
     """The summary as a few human-readable lines."""
     if summary.get("role") == "member":  # colpitts_bringup.member: the run's summary is its driver's
@@ -143,6 +150,7 @@ def format_text(summary: dict) -> str:
         f"layout             {summary['layout']}",
         f"steps              {summary['steps']} (h = {summary['dt']} s)",
         f"enable_step        {_number(summary['enable_step'], 'd')}",
+        f"law                {_law_text(summary.get('law'))}",
         f"diverged_at_step   {_number(summary['diverged_at_step'], 'd')}",
         f"tss_after_enable   {_number(summary['tss_after_enable'], '.6g')}",
         f"final_error_norm   {_number(summary['final_error_norm'], '.3e')}",

@@ -33,6 +33,7 @@ from colpitts_graph.topics import (
     DIAGNOSTICS_QOS,
     DIAGNOSTICS_TOPIC,
     ENABLE_SERVICE,
+    ESTIMATES_TOPIC,
     FOXGLOVE_NODE,
     LAUNCHERS_TOPIC,
     MASTER_NODE,
@@ -63,7 +64,7 @@ RUN_PARAMETERS_READER_QOS = QoSProfile(
 )
 # The topics whose publishers the supervisor watches: those of the graph that no ring node reads (the ring
 # nodes' PublisherGuard watches the ring topics, with the same rule).
-WATCHED_TOPICS = (CLOCK_TOPIC, SYNC_ERROR_TOPIC, DIAGNOSTICS_TOPIC, RUN_PARAMETERS_TOPIC)
+WATCHED_TOPICS = (CLOCK_TOPIC, SYNC_ERROR_TOPIC, ESTIMATES_TOPIC, DIAGNOSTICS_TOPIC, RUN_PARAMETERS_TOPIC)
 
 
 def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, tuple[set[str], set[str]]]:
@@ -77,6 +78,7 @@ def expected_endpoints(*, recording: bool, viewing: bool = False) -> dict[str, t
         SLAVE_STATE_TOPIC: {CONTROLLER_NODE, MASTER_NODE} | watchers,
         CONTROL_TOPIC: {SLAVE_NODE} | watchers,
         SYNC_ERROR_TOPIC: watchers,
+        ESTIMATES_TOPIC: watchers,
         DIAGNOSTICS_TOPIC: {SUPERVISOR_NODE},
         CLOCK_TOPIC: recorder,
         RUN_PARAMETERS_TOPIC: recorder,
@@ -228,11 +230,13 @@ class SupervisorNode(Node):
         own = self.get_namespace()
         return Counter(name for name, namespace in self.get_node_names_and_namespaces() if namespace == own)
 
-    def recorder_expected(self, n_steps: int) -> dict[str, int]:
+    def recorder_expected(self, n_steps: int, *, adaptive: bool = False) -> dict[str, int]:
         """Messages the recorder must have written (by fully qualified topic) before the ring may stop: all steps
-        0..N."""
+        0..N (``adaptive``: the controller's estimates of U_0..U_{N-1} too)."""
         n = n_steps
         expected = {MASTER_STATE_TOPIC: n + 1, CLOCK_TOPIC: n + 1, SLAVE_STATE_TOPIC: n + 1, CONTROL_TOPIC: n}
         expected[SYNC_ERROR_TOPIC] = n
+        if adaptive:
+            expected[ESTIMATES_TOPIC] = n
         expected[RUN_PARAMETERS_TOPIC] = len(RING_NODES)
         return {self.resolve_topic_name(topic): count for topic, count in expected.items()}

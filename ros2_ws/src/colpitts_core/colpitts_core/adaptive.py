@@ -16,7 +16,9 @@ that step and the estimated parameters, and the prediction error eps = S - S_pre
 normalised gradient of gain ``gamma`` (``identifier_update``). With gamma = 0 the estimates stay at their initial
 (nominal) values and U is the paper's law bit for bit (adding exact zeros).
 
-One definition serves the reference path (floats) and the batch kernel (``register_jitable``), as in ``control``.
+One definition serves the reference path (floats) and the batch kernel (``register_jitable``), as in ``control``;
+``AdaptiveLoop`` is the per-step rule around it (update, then the input) that ``simulate`` and the controller node
+share.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from colpitts_core.checks import is_real
-from colpitts_core.control import control_input_given
+from colpitts_core.control import control_input_given, law_coefficients
 from colpitts_core.model import ColpittsParams, nonlinearity
 from colpitts_core.stepper import rk4_step
 
@@ -161,6 +163,61 @@ def identifier_update(x_prev, y_prev, z_prev, u_prev, xs, ys, zs, estimates, gam
     gz = gamma / (1.0 + gamma * h * (z_prev * z_prev))
     ex, ey, ez = xs - px, ys - py, zs - pz
     return a_hat - gx * f * ex, b_hat - gy * y_prev * ey, c_hat + gy * OFFSET_WEIGHT * ey, d_hat - gz * z_prev * ez
+
+
+class AdaptiveLoop:
+    """The adaptive law's state across the steps of one loop: its estimates and the last measured slave state.
+
+    One rule for every loop that runs the law step by step, the reference path (``simulate``) and the controller
+    node: at each active step the estimates are first updated from the slave's last step (``identifier_update``:
+    the slave state measured at the step before, advanced with the input applied over it, against the one measured
+    now), then U is computed with them (``adaptive_input``). The first active step, and the first after a
+    ``pause``, has no step before it to learn from: the estimates stay as they are.
+
+    Parameters
+    ----------
+    law : Law
+        The adaptive law (its ``adaptation_gain`` is gamma); ``law`` may be replaced between steps (a live gain).
+    k1, k3 : float
+        The backstepping gains (``set_gains`` changes them between steps).
+    params : tuple of 5 floats
+        The nominal (a, b, c, d, e): the paper's law's, and the estimates' initial values.
+    h : float
+        The step over which U is held.
+    """
+
+    def __init__(self, law: Law, *, k1: float, k3: float, params: tuple[float, ...], h: float) -> None:
+        if not law.is_adaptive:
+            raise InvalidLawError(f"an adaptive loop needs the adaptive law, got {law.name!r}")
+        self.law, self.params, self.h = law, params, h
+        self.estimates: tuple[float, float, float, float] = params[:4]
+        self._previous: tuple[float, float, float] | None = None
+        self.set_gains(k1, k3)
+
+    def set_gains(self, k1: float, k3: float) -> None:
+        """Use the gains (k1, k3) from the next step on."""
+        self._k1, self._k3 = k1, k3
+        self._coefficients = law_coefficients(k1, self.params[1], self.params[3])
+        self._feedforward = feedforward_coefficients(k1, k3, self._coefficients, self.params[1], self.params[3])
+
+    def input(self, xm: float, ym: float, zm: float, xs: float, ys: float, zs: float, u_applied: float) -> float:
+        """U of an active step from the measured states, the estimates first updated from the slave's last step.
+
+        ``u_applied`` is the input applied over the slave's last step (from the measured slave state before this
+        one to this one); it is not read at the first step after the loop was made or paused.
+        """
+        if self._previous is not None:
+            self.estimates = identifier_update(
+                *self._previous, u_applied, xs, ys, zs, self.estimates, self.law.adaptation_gain, self.h, self.params[4]
+            )
+        self._previous = (xs, ys, zs)
+        gains = (self._k1, self._k3, self._coefficients, self._feedforward)
+        return adaptive_input(xm, ym, zm, xs, ys, zs, *gains, self.estimates, self.params, self.h)
+
+    def pause(self) -> None:
+        """A step without the law (the controller off): the estimates hold, and the next active step, whose
+        measured step before it was not the law's, does not learn from it."""
+        self._previous = None
 
 
 def rms_error_floor(master: np.ndarray, slave: ColpittsParams, params: ColpittsParams, *, dt: float) -> float:

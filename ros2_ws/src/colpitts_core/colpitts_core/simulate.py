@@ -12,7 +12,8 @@ nominal parameters, and the slave is advanced with its own parameters.
 
 Under the adaptive law (``Scenario.law``, ``colpitts_core.adaptive``) the law at step k first updates its estimates
 from the slave's last step (the measured S~_{k-d-1} advanced with the input U_{k-d-1} applied over it, against
-S~_{k-d}; from its second active step on), then computes U_k with them.
+S~_{k-d}; from its second active step on), then computes U_k with them (``AdaptiveLoop``, which the controller node
+runs too).
 """
 
 from __future__ import annotations
@@ -22,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from colpitts_core.adaptive import adaptive_input, feedforward_coefficients, identifier_update
+from colpitts_core.adaptive import AdaptiveLoop
 from colpitts_core.conditions import NOISE_BLOCK, measurement_noise
-from colpitts_core.control import control_input, law_coefficients
+from colpitts_core.control import control_input
 from colpitts_core.cost import tss
 from colpitts_core.gains import Gains
 from colpitts_core.scenario import Scenario
@@ -67,12 +68,9 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
     conditions = scenario.conditions
     n, h, k_on, delay = scenario.n_steps, scenario.dt, scenario.enable_step, conditions.delay_steps
     noisy = conditions.noise_std > 0.0
-    law = scenario.law
-    if law.is_adaptive:
-        coefficients = law_coefficients(gains.k1, params[1], params[3])
-        feedforward = feedforward_coefficients(gains.k1, gains.k3, coefficients, params[1], params[3])
-    theta = params[:4]
-    previous: tuple[float, float, float] | None = None  # the adaptive law's last measured slave state
+    adaptive = (
+        AdaptiveLoop(scenario.law, k1=gains.k1, k3=gains.k3, params=params, h=h) if scenario.law.is_adaptive else None
+    )
     estimates = np.empty((n, 4))
     noise: list[list[float]] = []
     master = np.empty((n + 1, 3))
@@ -95,17 +93,12 @@ def simulate(scenario: Scenario, gains: Gains) -> Trajectory:
                 ).tolist()
             states = tuple(s + w for s, w in zip(states, noise[k % NOISE_BLOCK]))
         measured.append(states)
-        if k - delay >= k_on and law.is_adaptive:
-            current = measured[0][3:]
-            if previous is not None:
-                theta = identifier_update(
-                    *previous, u[k - delay - 1], *current, theta, law.adaptation_gain, h, params[4]
-                )
-            previous = current
-            u[k] = adaptive_input(*measured[0], gains.k1, gains.k3, coefficients, feedforward, theta, params, h)
+        if k - delay >= k_on and adaptive is not None:
+            # U_{k-d-1}: the input applied over the slave's step from the measured state before to this one.
+            u[k] = adaptive.input(*measured[0], u[k - delay - 1] if k - delay > k_on else 0.0)
         elif k - delay >= k_on:
             u[k] = control_input(*measured[0], gains.k1, gains.k3, params)
-        estimates[k] = theta
+        estimates[k] = params[:4] if adaptive is None else adaptive.estimates
         xm, ym, zm = rk4_step(xm, ym, zm, 0.0, h, params)
         xs, ys, zs = rk4_step(xs, ys, zs, u[k], h, slave_params)
         master[k + 1] = xm, ym, zm

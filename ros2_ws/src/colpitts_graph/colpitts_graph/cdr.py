@@ -1,5 +1,5 @@
-"""The wire form of the ring's messages: CDR of colpitts_msgs OscillatorState, ControlInput and SyncError, and of
-rosgraph_msgs Clock.
+"""The wire form of the ring's messages: CDR of colpitts_msgs OscillatorState, ControlInput, SyncError and
+ParameterEstimates, and of rosgraph_msgs Clock.
 
 A ring node publishes and takes these serialized (rclpy's ``publish(bytes)`` and ``raw=True`` subscriptions),
 because rclpy's conversion of a message object to the C struct and on to CDR, and back, was most of a publish
@@ -109,3 +109,8 @@ CONTROL_INPUT = MessageLayout(
     "colpitts_msgs/msg/ControlInput", ("step", "t", "u", "enabled", "k1", "k2", "k3"), "<Qdd?7xddd"
 )
 SYNC_ERROR = MessageLayout("colpitts_msgs/msg/SyncError", ("step", "t", "e1", "e2", "e3", "norm"), "<Qddddd")
+PARAMETER_ESTIMATES = MessageLayout(
+    "colpitts_msgs/msg/ParameterEstimates",
+    ("step", "t", "a_hat", "b_hat", "c_hat", "d_hat", "adaptation_gain"),
+    "<Qdddddd",
+)

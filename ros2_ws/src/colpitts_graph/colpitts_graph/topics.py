@@ -39,6 +39,9 @@ MASTER_STATE_TOPIC = "master/state"
 SLAVE_STATE_TOPIC = "slave/state"
 CONTROL_TOPIC = "controller/u"
 SYNC_ERROR_TOPIC = "sync_error"  # e = master - slave of every step, published by the controller
+# The adaptive law's estimates of every control input (colpitts_msgs/ParameterEstimates), published by the
+# controller under the adaptive law only.
+ESTIMATES_TOPIC = "controller/estimates"
 CLOCK_TOPIC = "/clock"
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # the nodes' heartbeats (colpitts_graph.heartbeat)
@@ -91,6 +94,7 @@ def namespace_arguments(namespace: str) -> tuple[str, ...]:
 OSCILLATOR_STATE_TYPE = "colpitts_msgs/msg/OscillatorState"
 CONTROL_INPUT_TYPE = "colpitts_msgs/msg/ControlInput"
 SYNC_ERROR_TYPE = "colpitts_msgs/msg/SyncError"
+PARAMETER_ESTIMATES_TYPE = "colpitts_msgs/msg/ParameterEstimates"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
@@ -158,6 +162,7 @@ RECORDED_TOPICS: dict[str, tuple[str, QoSProfile]] = {
     SLAVE_STATE_TOPIC: (OSCILLATOR_STATE_TYPE, RING_QOS),
     CONTROL_TOPIC: (CONTROL_INPUT_TYPE, RING_QOS),
     SYNC_ERROR_TOPIC: (SYNC_ERROR_TYPE, RING_QOS),
+    ESTIMATES_TOPIC: (PARAMETER_ESTIMATES_TYPE, RING_QOS),
     CLOCK_TOPIC: (CLOCK_TYPE, CLOCK_QOS),
     PARAMETER_EVENTS_TOPIC: (PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_QOS),
     RUN_PARAMETERS_TOPIC: (PARAMETER_EVENT_TYPE, RUN_PARAMETERS_QOS),
@@ -169,6 +174,7 @@ VIEWED_TOPICS: dict[str, str] = {
     SLAVE_STATE_TOPIC: OSCILLATOR_STATE_TYPE,
     CONTROL_TOPIC: CONTROL_INPUT_TYPE,
     SYNC_ERROR_TOPIC: SYNC_ERROR_TYPE,
+    ESTIMATES_TOPIC: PARAMETER_ESTIMATES_TYPE,
 }
 """What the live view (colpitts_foxglove) forwards: topic -> ROS type string."""
 
