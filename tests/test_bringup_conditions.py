@@ -58,8 +58,10 @@ def test_a_delayed_mismatched_noisy_adaptive_run_is_the_offline_scheme_and_its_b
     np.testing.assert_allclose(saved["u"], offline.u, rtol=1e-9, atol=1e-12)
     assert summary["tss_after_enable"] == pytest.approx(offline.tss, rel=1e-9)
     run = extract_run(open_bag(bag))
-    assert run.law == adaptive_law(4.0) and np.array_equal(run.estimate_steps, np.arange(600))
-    assert _relative(run.estimates, offline.estimates) <= 1e-9
+    # One estimates message per input the controller published: U_0 .. U_599 of the run, and those it computed from
+    # the last states (beyond the run) as for /controller/u.
+    assert run.law == adaptive_law(4.0) and np.array_equal(run.estimate_steps[:600], np.arange(600))
+    assert _relative(run.estimates[:600], offline.estimates) <= 1e-9
     assert not np.array_equal(run.estimates[-1], PAPER_PARAMS.as_tuple()[:4])  # the law did adapt
     replayed = report(open_bag(bag))
     assert replayed["law"] == {"name": "adaptive", "adaptation_gain": 4.0} and replayed["incomplete"] is None

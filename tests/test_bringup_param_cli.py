@@ -308,22 +308,18 @@ def test_controller_live_gain_set_and_rejections(client: Node, controller: str) 
     assert gains(client, controller) == {"k1": PAPER_GAINS.k1, "k2": PAPER_GAINS.k2, "k3": 2.0}
 
 
-@pytest.mark.parametrize(
-    ("value", "reason"),
-    [
-        ("-1.0", "Parameter adaptation_gain out of range Min: 0.0"),
-        ("nan", "Parameter adaptation_gain out of range Min: 0.0"),
-        ("abc", "Wrong parameter type, expected 'Type.DOUBLE' got 'Type.STRING'"),
-    ],
-)
-def test_controller_bad_adaptation_gain_is_refused_in_one_line(client: Node, controller: str, value, reason) -> None:
+def test_controller_bad_adaptation_gain_is_refused_in_one_line(client: Node, controller: str) -> None:
     baseline(client, controller, adaptation_gain=2.5)
-    result = cli("set", controller, "adaptation_gain", value)
-    assert result.returncode == 1 and len(result.stderr.splitlines()) == 1
-    assert result.stderr.startswith(f"Setting parameter failed: {reason}")
-    assert get_parameters(client, target=controller, names=["adaptation_gain"], timeout_s=TIMEOUT_S) == {
-        "adaptation_gain": 2.5
-    }
+    for text, reason in (
+        ("-1.0", "Parameter adaptation_gain out of range Min: 0.0"),
+        (".nan", "Parameter adaptation_gain out of range Min: 0.0"),  # YAML's NaN ("nan" is a string)
+        ("abc", "Wrong parameter type, expected 'Type.DOUBLE' got 'Type.STRING'"),
+    ):
+        result = cli("set", controller, "adaptation_gain", text)
+        assert result.returncode == 1 and len(result.stderr.splitlines()) == 1, result.stderr
+        assert result.stderr.startswith(f"Setting parameter failed: {reason}"), result.stderr
+    values = get_parameters(client, target=controller, names=["adaptation_gain"], timeout_s=TIMEOUT_S)
+    assert values == {"adaptation_gain": 2.5}
 
 
 def test_controller_api_atomic_set(client: Node, controller: str) -> None:
