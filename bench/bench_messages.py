@@ -169,13 +169,15 @@ def _ring_step_row() -> None:
     )
 
 
-def _controller_step(law: str, master: list, slave: list) -> float:
-    """The controller node's CPU time per step (s) under ``law``, fed ``master`` and ``slave`` (encoded states)."""
-    estimates_readers = 1 if law == "adaptive" else 0
-    rclpy.init(args=["--ros-args", "-p", f"law:={law}", "-p", f"estimates_min_subscribers:={estimates_readers}"])
+def _controller_step(law: str, master: list, slave: list, *, estimates_read: bool) -> float:
+    """The controller node's CPU time per step (s) under ``law``, fed ``master`` and ``slave`` (encoded states);
+    ``estimates_read``: with a reader of the estimates (so that the adaptive law publishes them)."""
+    readers = int(estimates_read)
+    rclpy.init(args=["--ros-args", "-p", f"law:={law}", "-p", f"estimates_min_subscribers:={readers}"])
     controller, reader = ControllerNode(), rclpy.create_node("bench_controller_reader")
     reader.create_subscription(ControlInput, CONTROL_TOPIC, lambda _: None, RING_QOS, raw=True)
-    reader.create_subscription(ParameterEstimates, ESTIMATES_TOPIC, lambda _: None, RING_QOS, raw=True)
+    if estimates_read:
+        reader.create_subscription(ParameterEstimates, ESTIMATES_TOPIC, lambda _: None, RING_QOS, raw=True)
     spinner = Spinner([controller, reader])
     try:
         controller.on_enable(SetBool.Request(data=True), SetBool.Response())
@@ -206,19 +208,24 @@ def _controller_step_rows() -> None:
     times = [k * scenario.dt for k in range(CONTROLLER_STEPS)]
     master = [encode_master(*stamp(t), k, t, *run.master[k]) for k, t in enumerate(times)]
     slave = [encode_slave(*stamp(t), k, t, *run.slave[k]) for k, t in enumerate(times)]
-    steps: dict[str, list[float]] = {"paper": [], "adaptive": []}
+    cases = {
+        "paper's law": ("paper", False),
+        f"adaptive law (gain {DEFAULT_ADAPTATION_GAIN:g}), estimates not read": ("adaptive", False),
+        "adaptive law, estimates read (published every step)": ("adaptive", True),
+    }
+    steps: dict[str, list[float]] = {case: [] for case in cases}
     for _ in range(CONTROLLER_ROUNDS):
-        for law in steps:
-            steps[law].append(_controller_step(law, master, slave))
-    paper, adaptive = (statistics.median(steps[law]) * 1e6 for law in ("paper", "adaptive"))
+        for case, (law, read) in cases.items():
+            steps[case].append(_controller_step(law, master, slave, estimates_read=read))
     print(
-        f"\ncontroller node alone, {CONTROLLER_STEPS} steps, CPU per step (median of {CONTROLLER_ROUNDS} interleaved "
-        f"rounds): paper's law {paper:.1f} us, adaptive law (gain {DEFAULT_ADAPTATION_GAIN:g}, its estimates "
-        f"published) {adaptive:.1f} us, {adaptive / paper:.2f}x; rounds: paper "
-        + ", ".join(f"{t * 1e6:.1f}" for t in steps["paper"])
-        + "; adaptive "
-        + ", ".join(f"{t * 1e6:.1f}" for t in steps["adaptive"])
+        f"\ncontroller node alone, {CONTROLLER_STEPS} steps, CPU us per step (median of {CONTROLLER_ROUNDS} "
+        "interleaved rounds; the rounds)\n| case | us per step | x paper's | rounds |\n|---|---|---|---|"
     )
+    paper = statistics.median(steps["paper's law"])
+    for case, rounds in steps.items():
+        median = statistics.median(rounds)
+        shown = ", ".join(f"{t * 1e6:.1f}" for t in rounds)
+        print(f"| {case} | {median * 1e6:.1f} | {median / paper:.2f} | {shown} |")
 
 
 def main() -> None:
