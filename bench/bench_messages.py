@@ -24,8 +24,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_srvs.srv import SetBool, Trigger
 
 from backstepping_controller.controller_node import ControllerNode
-from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN, adaptive_law
+from colpitts_core.adaptive import DEFAULT_ADAPTATION_GAIN, AdaptiveLoop, adaptive_law
 from colpitts_core.conditions import Conditions, with_mismatch
+from colpitts_core.control import control_input
 from colpitts_core.gains import PAPER_GAINS
 from colpitts_core.model import PAPER_PARAMS
 from colpitts_core.scenario import Scenario
@@ -226,6 +227,30 @@ def _controller_step_rows() -> None:
         median = statistics.median(rounds)
         shown = ", ".join(f"{t * 1e6:.1f}" for t in rounds)
         print(f"| {case} | {median * 1e6:.1f} | {median / paper:.2f} | {shown} |")
+    _law_alone_row(run)
+
+
+def _law_alone_row(run) -> None:
+    """The laws' arithmetic alone, as the node calls it: ``control_input`` vs ``AdaptiveLoop.input`` (its
+    identifier update and input), on the run's states, interleaved."""
+    params = PAPER_PARAMS.as_tuple()
+    states = [(*run.master[k], *run.slave[k]) for k in range(CONTROLLER_STEPS)]
+    k1, k3 = PAPER_GAINS.k1, PAPER_GAINS.k3
+    times: dict[str, list[float]] = {"control_input": [], "AdaptiveLoop.input": []}
+    for _ in range(CONTROLLER_ROUNDS):
+        cpu = time.thread_time()
+        for state in states:
+            control_input(*state, k1, k3, params)
+        times["control_input"].append((time.thread_time() - cpu) / len(states))
+        loop = AdaptiveLoop(run.scenario.law, k1=k1, k3=k3, params=params, h=run.scenario.dt)
+        cpu = time.thread_time()
+        for k, state in enumerate(states):
+            loop.input(*state, run.u[k - 1])
+        times["AdaptiveLoop.input"].append((time.thread_time() - cpu) / len(states))
+    print(
+        "the laws alone, us per step (median of interleaved rounds): "
+        + ", ".join(f"{name} {statistics.median(rounds) * 1e6:.2f}" for name, rounds in times.items())
+    )
 
 
 def main() -> None:
