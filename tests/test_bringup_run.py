@@ -366,7 +366,7 @@ def test_a_parameter_no_node_has_in_params_is_named_and_exit_2(tmp_path, layout)
     params.write_text("backstepping_controller:\n  ros__parameters:\n    k_3: 2.0\n")
     result = launch("--duration", "1", "--enable-at", "0", "--rtf", "0", "--layout", layout, "--params", str(params))
     assert result.returncode == 2 and result.stdout == ""
-    named = "/backstepping_controller has no parameter 'k_3' (its parameters: delay_steps, enable_step, k1, k2, k3,"
+    named = "/backstepping_controller has no parameter 'k_3' (its parameters: adaptation_gain, delay_steps, "
     assert named in result.stderr
     assert result.stderr.strip().splitlines()[-1].endswith("refused its parameters (its line above says why)")
     assert "Traceback" not in result.stderr
