@@ -3,20 +3,25 @@
 foxglove-sdk's WebSocket server (0.30) has no client limit and no hook on a connection (its listener hears of
 a client only when it subscribes), so the bridge serves it on a loopback port of its own and ``ClientGate``
 listens on the address users connect to. An admitted connection is relayed to the server byte for byte, in both
-directions, by two threads of its own that block in ``recv``/``sendall`` (the GIL is free meanwhile): a client
+directions, by two threads of its own that block in ``recv`` and ``poll`` (the GIL is free meanwhile): a client
 that stops reading blocks only its own relay, the server's queue for that client fills and drops its oldest
-messages (``message_backlog_size``), and nothing else waits. A connection beyond the limit gets
+messages (``message_backlog_size``), and nothing else waits. The server gives each client its own queue and send
+task: with a silent client's sockets full, a reader's stayed empty, the server's workers idle, and each message
+logged reached the reader at once (issue 17, measured behind this gate under load; the reader that seemed held
+up there had subscribed after the first messages were logged, and its test waited for a count it could not
+reach). A connection beyond the limit gets
 ``503 Service Unavailable`` naming the limit, after its request is read (so that closing sends no reset over
 the answer), and is closed; it never reaches the server. An admitted connection whose handshake the server has
 not answered within ``HANDSHAKE_S`` is closed, so that idle connections cannot hold every place, and so is one
-that took nothing for ``STALL_S`` while messages waited for it.
+that took nothing for ``STALL_S`` while messages waited for it, counted from the last byte it took.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
+import select
 import socket
-import struct
 import threading
 import time
 from collections.abc import Callable
@@ -36,9 +41,9 @@ REFUSAL_LOG_PERIOD_S = 10.0
 # An admitted connection whose WebSocket handshake the server has not answered by then (the client sent no
 # complete request) is closed: the server itself waits for ever, and idle connections would hold every place.
 HANDSHAKE_S = 10.0
-# A client that has taken nothing for this long while the view waited to be sent to it (its socket full) is
-# disconnected: it has stopped reading, and would go on costing the server a send attempt per message and a
-# place. A browser, even in a background tab, reads what comes.
+# A client that has taken nothing for this long (since the last byte it took) while the view waited to be sent to
+# it (its socket full) is disconnected: it has stopped reading, and would go on costing the server a send attempt
+# per message and a place. A browser, even in a background tab, reads what comes.
 STALL_S = 10.0
 
 
@@ -77,9 +82,37 @@ def _end(*sockets: socket.socket) -> None:
             sock.shutdown(socket.SHUT_RDWR)
 
 
-def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = False) -> bool:
+def _send_within(sink: socket.socket, data: memoryview, stall_s: float) -> bool:
+    """Send all of ``data`` to ``sink``; False once ``sink`` has taken nothing for ``stall_s`` (its reader has
+    stopped), counted from the last byte it took.
+
+    Each send is non-blocking (``MSG_DONTWAIT``: the socket itself stays blocking for the relay that reads from it)
+    and a full socket is waited for with ``poll`` until that deadline. (A kernel send timeout, ``SO_SNDTIMEO``,
+    counts per call: a call that sent a little when it timed out returned the count, and the next call waited the
+    whole timeout again, so a client cut off 20.4-20.6 s after the last byte it took, not 10.)
+    """
+    writable = select.poll()
+    writable.register(sink, select.POLLOUT)
+    taken_at = time.monotonic()
+    while data:
+        try:
+            sent = sink.send(data, socket.MSG_DONTWAIT)
+        except BlockingIOError:
+            wait_s = taken_at + stall_s - time.monotonic()
+            if wait_s <= 0:
+                return False
+            writable.poll(math.ceil(wait_s * 1000))
+            continue
+        data = data[sent:]
+        taken_at = time.monotonic()
+    return True
+
+
+def _relay(
+    source: socket.socket, sink: socket.socket, *, stall_s: float | None = None, timed_first: bool = False
+) -> bool:
     """Copy what ``source`` sends to ``sink`` until either side ends; then end both (the other relay with them).
-    Whether it ended because ``sink`` took nothing for its send timeout (``SO_SNDTIMEO``).
+    Whether it ended because ``sink`` took nothing for ``stall_s`` (None: no limit) while bytes waited for it.
 
     ``timed_first``: ``source`` has a timeout for its first bytes (set before the relays started: a socket that
     turns non-blocking under a thread blocked on it fails that thread), lifted once they came.
@@ -91,9 +124,9 @@ def _relay(source: socket.socket, sink: socket.socket, *, timed_first: bool = Fa
         if timed_first:
             source.settimeout(None)
         while count:
-            try:
+            if stall_s is None:
                 sink.sendall(view[:count])
-            except BlockingIOError:  # the send timeout: the sink's reader has stopped
+            elif not _send_within(sink, view[:count], stall_s):
                 return True
             count = source.recv_into(buffer)
     except OSError:  # TimeoutError (no handshake) among them
@@ -176,11 +209,6 @@ class ClientGate:
             upstream.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)  # before connect: the window
             upstream.connect(("127.0.0.1", self._upstream_port))
             client.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
-            # The kernel's send timeout: the socket stays blocking for the relay that reads from it.
-            seconds, fraction = divmod(self._stall_s, 1.0)
-            client.setsockopt(
-                socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", int(seconds), int(fraction * 1e6))
-            )
         except OSError as error:
             self._log(f"client {_name(address)} not served: the Foxglove server refused it ({error.strerror})")
             why = ""
@@ -188,7 +216,8 @@ class ClientGate:
             upstream.settimeout(self._handshake_s)  # the server's first bytes are its answer to the handshake
             stalled: list[bool] = []
             back = threading.Thread(
-                target=lambda: stalled.append(_relay(upstream, client, timed_first=True)), daemon=True
+                target=lambda: stalled.append(_relay(upstream, client, stall_s=self._stall_s, timed_first=True)),
+                daemon=True,
             )
             back.start()
             _relay(client, upstream)
