@@ -237,67 +237,75 @@ def test_a_client_beyond_max_clients_is_refused_with_503_and_the_first_ones_stil
         assert node.viewers == 1
 
 
-# Open defect (issue 17), not the machine: in 2 of 3 whole-suite runs (load 14 and load 4) the reader got the
-# first 2,931 of 3,000 messages and then none for 30 s, both of its gate relays idle in recv (the server sent it
-# nothing more); the silent client was cut off (STALL_S) 20 s after the reader's last message. Never in ~20 runs of
-# this test alone. Until it is found, a second and third try: a silent client that holds up the reader fails each.
-@pytest.mark.flaky(reruns=2)
 def test_a_client_that_never_reads_holds_up_nobody_and_loses_its_oldest_messages(bridge):
     node, _ = bridge
-    # Every step its own 10-ms period (all forwarded), each message 8 kB (a long frame_id): 24 MB in all, more
-    # than a client's queue (MESSAGE_BACKLOG messages: 8 MB) and its sockets (4-5 MB) hold.
-    h, n, batch = 0.01, 3000, 100
-    messages = []
-    for k in range(n):
-        message = _message("/sync_error", k, h)
-        message.header.frame_id = "x" * 8000
-        messages.append(serialize_message(message))
+    # Each client's own subscription is in place before the feed: the server takes each client's subscribe in its
+    # own time, and a channel ``has_sinks`` once any client subscribed. (Issue 17: waiting for that alone, under
+    # load the feed began before the server took the reader's subscribe; the reader never got the first steps and
+    # waited for a count it could not reach.) The reader subscribes once the silent client's subscription is in,
+    # so that the test always meets that order; each is proved by a message it receives.
     with (
         foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (silent, silent_channels),
         foxglove_client(node.port, topics=VIEWED, timeout_s=TIMEOUT_S) as (reader, channels),
     ):
-        subscribe(silent, silent_channels)  # and then never reads, until the end
-        subscribe(reader, channels)
-        _wait_for(lambda: all(f.channel.has_sinks() for f in node.forwarders.values()), "the subscriptions")
-        frames: list[bytes] = []
-        forwarded = 0
+        h = 0.01  # every step its own 10-ms period: all forwarded
+        first = _subscribed(node, silent, silent_channels, 0, h)  # and then the silent client never reads
+        first = _subscribed(node, reader, channels, first, h)
+        # Each message 8 kB (a long frame_id): 24 MB in all, more than a client's queue (MESSAGE_BACKLOG messages:
+        # 8 MB) and its sockets (4-5 MB) hold.
+        n, batch = 3000, 100
+        steps = range(first, first + n)
+        messages = []
+        for k in steps:
+            message = _message("/sync_error", k, h)
+            message.header.frame_id = "x" * 8000
+            messages.append(serialize_message(message))
+        received: list[int] = []  # the reader's steps, from the feed's (the newest, steps[-1], is never dropped)
 
         def read() -> None:
-            while len(frames) < n:
+            while not received or received[-1] < steps[-1]:
                 try:
-                    frames.append(reader.recv(timeout=TIMEOUT_S))
+                    frame = reader.recv(timeout=TIMEOUT_S)
                 except TimeoutError:
                     faulthandler.dump_traceback(all_threads=True)  # where each thread of the relay was
                     raise AssertionError(
-                        f"the reader got {len(frames)} frames of {forwarded} forwarded, then none for "
-                        f"{TIMEOUT_S:g} s ({node.viewers} clients connected)"
+                        f"the reader got {len(received)} of the steps {first}..{steps[-1]} (the last "
+                        f"{received[-1:]}), then none for {TIMEOUT_S:g} s ({node.viewers} clients connected)"
                     ) from None
+                if (message := decode(frame, channels)) is not None and message.message.step >= first:
+                    received.append(message.message.step)
 
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
             reading = pool.submit(read)
             for start in range(0, n, batch):
-                # The reader at most two batches behind (whatever the machine's speed), so that it loses nothing.
-                _wait_for(lambda start=start: len(frames) >= start - 2 * batch or reading.done(), "the reader")
+                # The reader at most two batches behind (whatever the machine's speed), so that it loses nothing;
+                # by the steps it got, so that one it lost cannot stop the feed.
+                _wait_for(
+                    lambda start=start: (
+                        (received[-1] - first if received else -1) >= start - 2 * batch or reading.done()
+                    ),
+                    "the reader",
+                )
                 for k in range(start, start + batch):
-                    node.clock.update(serialize_message(_message(CLOCK_TOPIC, k, h)))
+                    node.clock.update(serialize_message(_message(CLOCK_TOPIC, steps[k], h)))
                     node.forwarders["/sync_error"].forward(messages[k])
-                    forwarded = k + 1
             reading.result()
         # Until the newest message (never dropped), or until the gate's end of the connection: on a busy machine
         # the run outlasts STALL_S of the silent client's full socket, and the gate disconnects it; it then
         # receives only what had reached its side of the relay (the oldest messages), and nothing after them.
         late = []
         with contextlib.suppress(ConnectionClosed):
-            while not late or late[-1] != n - 1:
-                if (received := decode(silent.recv(timeout=TIMEOUT_S), silent_channels)) is not None:
-                    late.append(received.message.step)
+            while not late or late[-1] != steps[-1]:
+                if (message := decode(silent.recv(timeout=TIMEOUT_S), silent_channels)) is not None:
+                    late.append(message.message.step)
         disconnected = silent.state is State.CLOSED
-    assert [decode(frame, channels).message.step for frame in frames] == list(range(n))
+    assert received == list(steps)
+    late = [k for k in late if k >= first]  # the feed's, past the subscription's
     assert 0 < len(late) < n and late == sorted(set(late))  # it lost some: its memory is bounded
     if disconnected:  # the first steps, as they came, and nothing since
-        assert late == list(range(len(late)))
+        assert late == list(range(first, first + len(late)))
     else:  # the newest came, so the ones it lost were older
-        assert late[-1] == n - 1
+        assert late[-1] == steps[-1]
 
 
 @pytest.fixture
