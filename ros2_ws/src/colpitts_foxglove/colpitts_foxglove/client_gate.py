@@ -89,7 +89,7 @@ def _send_within(sink: socket.socket, data: memoryview, stall_s: float) -> bool:
     Each send is non-blocking (``MSG_DONTWAIT``: the socket itself stays blocking for the relay that reads from it)
     and a full socket is waited for with ``poll`` until that deadline. (A kernel send timeout, ``SO_SNDTIMEO``,
     counts per call: a call that sent a little when it timed out returned the count, and the next call waited the
-    whole timeout again, so a client cut off 20.4-20.6 s after the last byte it took, not 10.)
+    whole timeout again, so a client cut off 20.3-20.6 s after the last byte it took, not 10.)
     """
     writable = select.poll()
     writable.register(sink, select.POLLOUT)
