@@ -172,7 +172,9 @@ def test_the_text_states_each_process_s_real_time_setup_and_what_was_refused():
     observed = {"launcher": Observed(19, (0,), 0), "container c (m, s, k)": Observed(20, (1,), 150 * 1024)}
     refused = ["node colpitts_recorder: SCHED_FIFO 18 refused: Operation not permitted"]
     summary = summarize(_facts(_record()), stats={}, layout="composed", bag=None)
-    text = format_text(summary | {"realtime": realtime_record(observed, refused)})
+    asked = "SCHED_FIFO 20 (the composed layout's default in real time)"
+    text = format_text(summary | {"realtime": realtime_record(observed, refused, asked=asked)})
+    assert "ring priority      SCHED_FIFO 20 (the composed layout's default in real time)" in text
     assert "real-time setup    launcher: SCHED_FIFO 19, memory not locked, CPU 0" in text
     assert "real-time setup    container c (m, s, k): SCHED_FIFO 20, memory locked (150 MiB), CPU 1" in text
     assert "not applied        node colpitts_recorder: SCHED_FIFO 18 refused: Operation not permitted" in text

@@ -103,6 +103,12 @@ def test_fifo_by_default_in_real_time_only():
     assert RunConfig(priority=0).fifo_priority == 0
     with pytest.raises(ValueError, match="--priority needs"):
         RunConfig(rtf=0.0, priority=5)
+    # The summary says which, and why (a member's as its driver's).
+    assert RunConfig().fifo_choice == "SCHED_FIFO 20 (the composed layout's default in real time)"
+    assert RunConfig(layout="separate").fifo_choice.startswith("none (the separate layout's default")
+    assert RunConfig(layout="separate", priority=20).fifo_choice == "SCHED_FIFO 20 (--priority)"
+    assert RunConfig(rtf=0.0).fifo_choice.startswith("none as fast as possible")
+    assert RunConfig(priority=0).fifo_choice == "none (--priority 0)"
 
 
 def test_node_specs_ring_at_the_priority_others_below_pinned_apart(tmp_path):

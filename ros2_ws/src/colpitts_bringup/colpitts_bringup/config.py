@@ -134,6 +134,17 @@ class RunConfig:
         return DEFAULT_PRIORITY if self.rtf > 0 and self.layout == "composed" else 0
 
     @property
+    def fifo_choice(self) -> str:
+        """``fifo_priority`` and why, in words (the summary's): the option, or the default and its reason."""
+        if self.priority is not None:
+            return f"SCHED_FIFO {self.priority} (--priority)" if self.priority else "none (--priority 0)"
+        if self.rtf == 0:
+            return "none as fast as possible (a FIFO ring would starve the machine)"
+        if self.layout == "composed":
+            return f"SCHED_FIFO {DEFAULT_PRIORITY} (the composed layout's default in real time)"
+        return "none (the separate layout's default: three FIFO ring processes starved the recorder on two cores)"
+
+    @property
     def remote_nodes(self) -> tuple[str, ...]:
         """The ring nodes that run on other hosts (each started there by a member: ``--join``)."""
         return tuple(node for node in RING_NODES if node not in self.nodes)

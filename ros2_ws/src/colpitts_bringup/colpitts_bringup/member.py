@@ -27,6 +27,8 @@ from colpitts_bringup.orchestration import (
     ParametersRefusedError,
     RunError,
     graph_already_there,
+    observe_processes,
+    realtime_record,
 )
 from colpitts_bringup.placement import (
     DONE,
@@ -45,6 +47,7 @@ from colpitts_bringup.supervisor import SupervisorNode
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_graph.identity import UNNAMED_GRACE_S
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
+from colpitts_graph.realtime import Observed
 from colpitts_graph.spinner import Spinner
 from colpitts_graph.topics import SUPERVISOR_NODE, UNKNOWN_NODE_NAME, absolute_name
 
@@ -62,6 +65,7 @@ class Membership:
         self.spinner = Spinner([self.node])
         self.driver_name = absolute_name(SUPERVISOR_NODE, config.namespace)
         self.processes: list[NodeProcess] = []
+        self.realtime: dict[str, Observed] = {}  # the processes' real-time setup, read once its nodes are up
         self.heard_at = time.monotonic()  # when the driver was last heard from
 
     def spin(self, seconds: float) -> None:
@@ -127,6 +131,8 @@ class Membership:
             if (verdict := self.driver_verdict()) is not None:
                 return verdict
             if all(node in self.node.heartbeats for node in self.config.nodes):  # its nodes are up
+                if not self.realtime:  # they locked their memory (if asked) before their first heartbeat
+                    self.realtime = observe_processes(self.processes)
                 now = time.monotonic()
                 silent_for = {name: now - beat.received for name, beat in self.node.heartbeats.items()}
                 if (failure := liveness.check(now=now, silent_for=silent_for)) is not None:
@@ -144,11 +150,17 @@ class Membership:
 
 
 def launch_member(
-    config: RunConfig, *, given: dict[str, object], cpus: tuple[frozenset[int], frozenset[int]] | None = None
+    config: RunConfig,
+    *,
+    given: dict[str, object],
+    cpus: tuple[frozenset[int], frozenset[int]] | None = None,
+    not_applied: list[str] | None = None,
 ) -> LaunchResult:
     """Be a member of the run driven in ``config.namespace``: its exit status, and why it failed (``cpus``: as
-    ``node_specs`` takes them). Its nodes' publish logs stay on this host; the driver pulls them over each node's
-    ``~/publish_log`` service."""
+    ``node_specs`` takes them; ``not_applied``: the launcher's own real-time setup that was refused). Its nodes'
+    publish logs stay on this host; the driver pulls them over each node's ``~/publish_log`` service. Its summary
+    has this host's ``realtime``, as the driver's has the driver's."""
+    not_applied = list(not_applied or [])
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     member = Membership(config)
     status, error, summary = 0, None, None
@@ -162,9 +174,16 @@ def launch_member(
             params_files = write_parameter_files(config, log_dir=log_dir)
             specs = node_specs(config, params_files=params_files, cpus=cpus)
             member.processes = [NodeProcess(spec) for spec in specs]
+            not_applied += [f"{p.spec.label}: {why}" for p in member.processes for why in p.refused]
             member.state.state = RUNNING
             status, error = member.follow()
-        summary = {"role": MEMBER, "nodes": list(config.nodes), "driver": f"{driver.host} (pid {driver.pid})"}
+        summary = {
+            "role": MEMBER,
+            "nodes": list(config.nodes),
+            "driver": f"{driver.host} (pid {driver.pid})",
+            "layout": config.layout,
+            "realtime": realtime_record(member.realtime, not_applied, asked=config.fifo_choice),
+        }
     except ValueError as refusal:
         status, error = USAGE_ERROR, str(refusal)
     except ParametersRefusedError as refusal:

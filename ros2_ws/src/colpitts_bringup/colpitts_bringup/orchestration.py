@@ -481,13 +481,14 @@ def observe_processes(processes: list[NodeProcess]) -> dict[str, Observed]:
     return observed
 
 
-def realtime_record(observed: dict[str, Observed], not_applied: list[str]) -> dict:
-    """The summary's ``realtime``: each process's setup as the kernel reports it, and what was refused."""
+def realtime_record(observed: dict[str, Observed], not_applied: list[str], *, asked: str) -> dict:
+    """The summary's ``realtime``: the ring's priority as asked and why (``RunConfig.fifo_choice``), each process's
+    setup as the kernel reports it, and what was refused."""
     processes = {
         label: {"fifo_priority": o.fifo_priority, "cpus": list(o.cpus), "locked_kib": o.locked_kib}
         for label, o in observed.items()
     }
-    return {"processes": processes, "not_applied": not_applied}
+    return {"asked": asked, "processes": processes, "not_applied": not_applied}
 
 
 def launch(
@@ -541,7 +542,7 @@ def _launch(
     if config.join:
         from colpitts_bringup.member import launch_member  # here: member imports this module
 
-        return launch_member(config, given=given_run_options or {}, cpus=cpus)
+        return launch_member(config, given=given_run_options or {}, cpus=cpus, not_applied=not_applied)
     state = LauncherState(DRIVER, config.nodes)
     with run_directory(n_steps=config.scenario.n_steps) as log_dir:
         params_files = write_parameter_files(config, log_dir=log_dir)
@@ -625,7 +626,7 @@ def _launch(
         summary["law"] = config.law.record()
         summary["nodes"] = placed
         summary["enable_response"] = driver.enable_message
-        summary["realtime"] = realtime_record(driver.realtime, not_applied)
+        summary["realtime"] = realtime_record(driver.realtime, not_applied, asked=config.fifo_choice)
         if save_path is not None:  # from the run's directory, where the states were kept as they came
             try:  # checked writable before the run: the disk may have filled since
                 logs.states.save(save_path)

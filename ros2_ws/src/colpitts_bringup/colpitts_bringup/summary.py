@@ -143,9 +143,8 @@ def _law_text(law: dict | None) -> str:
 def format_text(summary: dict) -> str:
     """The summary as a few human-readable lines."""
     if summary.get("role") == "member":  # colpitts_bringup.member: the run's summary is its driver's
-        return (
-            f"member: ran {', '.join(summary['nodes'])} here; the run's summary is its driver's ({summary['driver']})"
-        )
+        ran = f"member: ran {', '.join(summary['nodes'])} here; the run's summary is its driver's ({summary['driver']})"
+        return "\n".join([ran, *_realtime_lines(summary)])
     lines = [
         f"layout             {summary['layout']}",
         f"steps              {summary['steps']} (h = {summary['dt']} s)",
@@ -162,9 +161,7 @@ def format_text(summary: dict) -> str:
         f"p99 {_number(summary['latency_ms_p99'], '.3f')}, max {_number(summary['latency_ms_max'], '.3f')}",
         f"bag                {summary['bag'] or '-'}",
     ]
-    realtime = summary.get("realtime", {"processes": {}, "not_applied": []})
-    lines += [f"real-time setup    {label}: {describe_setup(setup)}" for label, setup in realtime["processes"].items()]
-    lines += [f"not applied        {why}" for why in realtime["not_applied"]]
+    lines += _realtime_lines(summary)
     if summary.get("nodes"):
         lines.append("nodes              " + ", ".join(f"{node} on {host}" for node, host in summary["nodes"].items()))
     if summary.get("note"):
@@ -177,6 +174,14 @@ def format_text(summary: dict) -> str:
         f"controller from step {e['step']:<3} {'enabled' if e['enabled'] else 'disabled'}" for e in summary["enable"]
     ]
     return "\n".join(lines)
+
+
+def _realtime_lines(summary: dict) -> list[str]:
+    """One ``real-time setup`` line per process of this host (as the kernel has it), one per refusal."""
+    realtime = summary.get("realtime", {"processes": {}, "not_applied": []})
+    lines = [f"ring priority      {realtime['asked']}"] if realtime.get("asked") else []
+    lines += [f"real-time setup    {label}: {describe_setup(setup)}" for label, setup in realtime["processes"].items()]
+    return lines + [f"not applied        {why}" for why in realtime["not_applied"]]
 
 
 class StatesFile:
