@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from argparse import ArgumentTypeError
 
 import pytest
@@ -125,3 +126,25 @@ def test_placement_options_that_cannot_work_are_one_line_exit_2(argv, message, c
 def test_a_member_with_every_node_or_none_is_not_a_config():
     with pytest.raises(ValueError, match="--nodes: each of"):
         dataclasses.replace(RunConfig(), nodes=())
+
+
+def test_a_run_over_hosts_gets_udp_sockets_with_room_and_a_run_on_one_host_nothing(tmp_path, monkeypatch):
+    """The Fast DDS profile of a split run (``colpitts_bringup.transport``): for its driver and its members, in the
+    environment of the ``with`` block only; none on one host, none over the user's own profile."""
+    import xml.etree.ElementTree as ET
+
+    from colpitts_bringup.transport import PROFILE_ENV, RECEIVE_BUFFER_BYTES, transport_profile
+
+    monkeypatch.delenv(PROFILE_ENV, raising=False)
+    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    for config in (_driver(), RunConfig(nodes=(MASTER_NODE,), join=True)):
+        with transport_profile(config, run_dir=tmp_path) as path:
+            assert path is not None and os.environ[PROFILE_ENV] == path
+            (buffer,) = ET.parse(path).getroot().findall(".//{*}receiveBufferSize")
+            assert int(buffer.text) == RECEIVE_BUFFER_BYTES
+        assert PROFILE_ENV not in os.environ
+    with transport_profile(RunConfig(), run_dir=tmp_path) as path:
+        assert path is None and PROFILE_ENV not in os.environ
+    monkeypatch.setenv(PROFILE_ENV, "/etc/mine.xml")
+    with transport_profile(_driver(), run_dir=tmp_path) as path:
+        assert path is None and os.environ[PROFILE_ENV] == "/etc/mine.xml"

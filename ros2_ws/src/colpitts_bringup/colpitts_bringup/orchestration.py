@@ -58,6 +58,7 @@ from colpitts_bringup.run_parameters import parameter_differences, stated_parame
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import StatesFile, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
+from colpitts_bringup.transport import transport_profile
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.cost import divergence_message
@@ -544,7 +545,10 @@ def _launch(
 
         return launch_member(config, given=given_run_options or {}, cpus=cpus, not_applied=not_applied)
     state = LauncherState(DRIVER, config.nodes)
-    with run_directory(n_steps=config.scenario.n_steps) as log_dir:
+    with (
+        run_directory(n_steps=config.scenario.n_steps) as log_dir,
+        transport_profile(config, run_dir=log_dir),  # before the launcher's participant: it hears the other hosts
+    ):
         params_files = write_parameter_files(config, log_dir=log_dir)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
