@@ -34,7 +34,9 @@ it, not with another session's.
 The "split" rows run one graph over two hosts (``tests/netns.py``: two network
 namespaces joined by a veth pair, root only): the master on A, a member
 (``--join --nodes master``), the slave and the controller on B, the driver,
-recording. Beside each, the same run on one host (separate layout, recording).
+recording, each host's nodes in one container (the composed layout, its
+real-time setup: SCHED_FIFO, the recorder below the ring), as one host runs at
+its best. Beside them, the same runs on one host, in either layout, recording.
 Their figures come from the bag, the same way for both (``bag_figures``: the
 messages' publish stamps, one kernel clock for both namespaces here): steps/s
 over M_0 published -> S_N published, latency M_k -> S_{k+1}, a step late when
@@ -94,14 +96,18 @@ RUNS = [
     ("composed, 1 kHz, 20 s, lead 2", ["--layout", "composed", *REAL_TIME_20, "--lead", "2"], "-"),
     ("separate, 1 kHz, 20 s, lead 2", ["--layout", "separate", *REAL_TIME_20, "--lead", "2"], "-"),
 ]
-# One run over two hosts (network namespaces) against the same run on one host, figures from the bag of each.
+# One run over two hosts (network namespaces) against the same run on one host, figures from the bag of each: the
+# split run with each host's nodes in one container (the composed layout's process, real-time setup and all, as on
+# one host at its best), beside one host in either layout. Rows: (name, layout, args, target).
 SPLIT_RUNS = [
-    ("one host, separate, as fast as possible", AFAP, "-"),
-    ("split A|B, as fast as possible", AFAP, ">= 0.8x one host"),
-    ("one host, separate, 1 kHz, 20 s, d = 0", REAL_TIME_20, "-"),
-    ("split A|B, 1 kHz, 20 s, d = 0", REAL_TIME_20, "report"),
-    ("one host, separate, 1 kHz, 20 s, d = 2", [*REAL_TIME_20, "--delay-steps", "2"], "-"),
-    ("split A|B, 1 kHz, 20 s, d = 2", [*REAL_TIME_20, "--delay-steps", "2"], "late <= one host's"),
+    ("one host, separate, as fast as possible", "separate", AFAP, "-"),
+    ("split A|B, as fast as possible", "composed", AFAP, ">= 0.8x one host separate"),
+    ("one host, separate, 1 kHz, 20 s, d = 0", "separate", REAL_TIME_20, "-"),
+    ("one host, composed, 1 kHz, 20 s, d = 0", "composed", REAL_TIME_20, "-"),
+    ("split A|B, 1 kHz, 20 s, d = 0", "composed", REAL_TIME_20, "report"),
+    ("one host, separate, 1 kHz, 20 s, d = 2", "separate", [*REAL_TIME_20, "--delay-steps", "2"], "-"),
+    ("one host, composed, 1 kHz, 20 s, d = 2", "composed", [*REAL_TIME_20, "--delay-steps", "2"], "-"),
+    ("split A|B, 1 kHz, 20 s, d = 2", "composed", [*REAL_TIME_20, "--delay-steps", "2"], "late <= one host's"),
 ]
 
 
@@ -207,21 +213,21 @@ def bag_figures(bag: Path, *, rtf: float) -> dict:
     }
 
 
-def split_launch(name: str, args: list[str], bag: Path) -> dict:
-    """``args`` as one run over two hosts (``name`` starts with "split") or on one host, separate layout,
-    recording into ``bag``; its ``bag_figures`` and wall time."""
+def split_launch(name: str, layout: str, args: list[str], bag: Path) -> dict:
+    """``args`` as one run over two hosts (``name`` starts with "split": each host's nodes in ``layout``) or on one
+    host in ``layout``, recording into ``bag``; its ``bag_figures`` and wall time."""
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     from netns import linked_hosts
 
     command = [sys.executable, "-m", "colpitts_bringup", "--discovery-window", "0.5"]
     started = time.perf_counter()
     if not name.startswith("split"):
-        launch(name, ["--layout", "separate", *args, "--record", str(bag)], bag.parent)
+        launch(name, ["--layout", layout, *args, "--record", str(bag)], bag.parent)
     else:
         with linked_hosts(str(os.getpid()), [("a", "b", 0)]) as hosts:
             a, b = hosts["a"], hosts["b"]
             member = subprocess.Popen(
-                a.command([*command, "--join", "--nodes", "master", "--peers", b.address]),
+                a.command([*command, "--join", "--nodes", "master", "--layout", layout, "--peers", b.address]),
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
                 text=True,
@@ -233,7 +239,7 @@ def split_launch(name: str, args: list[str], bag: Path) -> dict:
                         "--nodes",
                         "slave,controller",
                         "--layout",
-                        "separate",
+                        layout,
                         "--peers",
                         a.address,
                         *args,
@@ -286,10 +292,10 @@ def main() -> None:
             print("split rows: not run (they need root for ip netns)")
             return
         rates: dict[str, float] = {}
-        for name, args, target in SPLIT_RUNS:
+        for name, layout, args, target in SPLIT_RUNS:
             if chosen and not any(part in name for part in chosen):
                 continue
-            s = split_launch(name, args, Path(tmp) / name.replace(" ", "_").replace(",", "").replace("|", ""))
+            s = split_launch(name, layout, args, Path(tmp) / name.replace(" ", "_").replace(",", "").replace("|", ""))
             rates[name] = s["achieved_rate_hz"]
             if name == "split A|B, as fast as possible" and "one host, separate, as fast as possible" in rates:
                 target += f": {s['achieved_rate_hz'] / rates['one host, separate, as fast as possible']:.2f}x"

@@ -65,17 +65,17 @@ def wait_for(log: Path, text: str, *processes: subprocess.Popen, timeout_s: floa
         time.sleep(0.1)
 
 
-@pytest.fixture(scope="module")
-def finished_split_run(hosts, tmp_path_factory):
-    tmp_path = tmp_path_factory.mktemp("split")
+def split_run(hosts: dict[str, Host], tmp_path: Path, *, member_layout: str, driver_layout: str) -> dict:
+    """A split run as fast as possible (100 Hz, 20 s, enabled at 10 s), each host's nodes in its layout, recording on
+    the driver's host B: both launchers' status, stdout and stderr, the bag, and what crossed A's end of the link."""
     bag = tmp_path / "bag"
     a, b = hosts["a"], hosts["b"]
     before = a.counters()
     member_log, driver_log = tmp_path / "member.err", tmp_path / "driver.err"
-    member = start(a, member_log, "--join", "--nodes", "master", "--peers", b.address)
+    member = start(a, member_log, "--join", "--nodes", "master", "--layout", member_layout, "--peers", b.address)
     options = ("--rate", "100", "--duration", "20", "--enable-at", "10", "--rtf", "0", "--json")
     driver = start(
-        b, driver_log, "--nodes", "slave,controller", "--layout", "separate", "--peers", a.address, *options,
+        b, driver_log, "--nodes", "slave,controller", "--layout", driver_layout, "--peers", a.address, *options,
         "--record", str(bag),
     )  # fmt: skip
     out, _ = driver.communicate(timeout=240)
@@ -89,6 +89,21 @@ def finished_split_run(hosts, tmp_path_factory):
     }
 
 
+def assert_equals_offline(bag: Path) -> None:
+    """The bag's states are the offline scheme's (1e-9 relative), switched on at exactly step 1000."""
+    run = extract_run(open_bag(bag))
+    offline = simulate(Scenario(dt=0.01, t_final=20.0, enable_at=10.0), PAPER_GAINS)
+    assert run.n_steps == 2000 and run.enable_step == 1000
+    for recorded, expected in ((run.master, offline.master), (run.slave, offline.slave)):
+        assert np.max(np.abs(recorded - expected) / np.maximum(1.0, np.abs(expected))) <= 1e-9
+
+
+@pytest.fixture(scope="module")
+def finished_split_run(hosts, tmp_path_factory):
+    """The member's master in a container, the driver's slave and controller one process each."""
+    return split_run(hosts, tmp_path_factory.mktemp("split"), member_layout="composed", driver_layout="separate")
+
+
 def test_a_split_run_equals_offline_switches_on_exactly_and_its_data_crossed_the_link(finished_split_run, hosts):
     status, out, err = finished_split_run["driver"]
     assert status == 0, err[-3000:]
@@ -99,18 +114,31 @@ def test_a_split_run_equals_offline_switches_on_exactly_and_its_data_crossed_the
     assert summary["enable_response"] == "enabled from step 1000 (t = 10.000000 s)"
     # Where each node ran: the heartbeats' host (both namespaces share the host name, so by its netns address here).
     assert set(summary["nodes"]) == {"/colpitts_master", "/colpitts_slave", "/backstepping_controller"}
-    run = extract_run(open_bag(finished_split_run["bag"]))
+    assert_equals_offline(finished_split_run["bag"])
     offline = simulate(Scenario(dt=0.01, t_final=20.0, enable_at=10.0), PAPER_GAINS)
-    assert run.n_steps == 2000 and run.enable_step == 1000
     assert summary["enable_step"] == 1000 and summary["tss_after_enable"] == pytest.approx(offline.tss, rel=1e-9)
-    for recorded, expected in ((run.master, offline.master), (run.slave, offline.slave)):
-        assert np.max(np.abs(recorded - expected) / np.maximum(1.0, np.abs(expected))) <= 1e-9
     # Host A sent every master state to B (an OscillatorState is 80 bytes of CDR before its UDP and RTPS headers),
     # and received B's slave states back.
     crossed = finished_split_run["crossed"]
     assert crossed["tx_bytes"] > 2001 * 80 and crossed["rx_bytes"] > 2001 * 80, crossed
     assert crossed["tx_packets"] > 100 and crossed["rx_packets"] > 100, crossed
     assert "foreign" not in err and "Traceback" not in err + member_err
+
+
+def test_each_hosts_nodes_in_one_container_equal_offline_and_the_member_states_its_real_time_setup(hosts, tmp_path):
+    """The other way round: the driver's slave and controller share a container, the member's master runs alone
+    (one process per node); the member's summary lists its processes' real-time setup as the kernel has it."""
+    finished = split_run(hosts, tmp_path, member_layout="separate", driver_layout="composed")
+    status, out, err = finished["driver"]
+    member_status, member_out, member_err = finished["member"]
+    assert status == 0 and member_status == 0, (err + member_err)[-3000:]
+    assert_equals_offline(finished["bag"])
+    realtime = json.loads(out)["realtime"]["processes"]
+    assert "container colpitts_container (colpitts_slave, backstepping_controller)" in realtime
+    # As fast as possible: no SCHED_FIFO asked (it would starve the machine), on either host.
+    assert "ring priority      none as fast as possible" in member_out
+    assert "real-time setup    node colpitts_master: SCHED_OTHER" in member_out
+    assert "real-time setup    launcher: SCHED_OTHER" in member_out
 
 
 def test_report_on_the_split_runs_bag_equals_offline(finished_split_run, capsys):
