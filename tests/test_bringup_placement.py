@@ -133,15 +133,18 @@ def test_a_run_over_hosts_gets_udp_sockets_with_room_and_a_run_on_one_host_nothi
     environment of the ``with`` block only; none on one host, none over the user's own profile."""
     import xml.etree.ElementTree as ET
 
-    from colpitts_bringup.transport import PROFILE_ENV, RECEIVE_BUFFER_BYTES, transport_profile
+    from colpitts_bringup.transport import RECEIVE_BUFFER_BYTES, transport_profile
+    from colpitts_graph.dds_profile import PROFILES_ENV as PROFILE_ENV
 
     monkeypatch.delenv(PROFILE_ENV, raising=False)
     monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     for config in (_driver(), RunConfig(nodes=(MASTER_NODE,), join=True)):
         with transport_profile(config, run_dir=tmp_path) as path:
             assert path is not None and os.environ[PROFILE_ENV] == path
-            (buffer,) = ET.parse(path).getroot().findall(".//{*}receiveBufferSize")
+            profile = ET.parse(path).getroot()
+            (buffer,) = profile.findall(".//{*}receiveBufferSize")
             assert int(buffer.text) == RECEIVE_BUFFER_BYTES
+            assert profile.findall(".//{*}data_writer/{*}times/{*}heartbeatPeriod")  # the graph's own, kept
         assert PROFILE_ENV not in os.environ
     with transport_profile(RunConfig(), run_dir=tmp_path) as path:
         assert path is None and PROFILE_ENV not in os.environ

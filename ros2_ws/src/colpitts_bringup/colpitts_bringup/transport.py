@@ -6,67 +6,76 @@ datagrams), so a reader whose process is off the CPU for a moment on a busy mach
 host (``Udp: RcvbufErrors``). On a reliable topic each loss is repaired, by resending, and the samples after it
 wait. In 20-s 1-kHz split runs here the recorder on the driver's host, fed the master's states and /clock from the
 other host, lost 180-163,617 datagrams a run at its socket; with this profile, none in the runs where no other
-real-time load held the CPUs for seconds. So each process of a split run gets a Fast DDS profile whose UDP
-transport asks for ``RECEIVE_BUFFER_BYTES`` (the kernel grants at most ``net.core.rmem_max``: raise it on the hosts
-to get them), beside a shared-memory transport as Fast DDS's default one. A profile of the user's own
-(``FASTRTPS_DEFAULT_PROFILES_FILE``) is left alone, and so is another RMW; a run on one host is unchanged.
+real-time load held the CPUs for seconds. So each process of a split run gets the graph's Fast DDS profile
+(``colpitts_graph.dds_profile``: its writers' settings) with a UDP transport that asks for ``RECEIVE_BUFFER_BYTES``
+(the kernel grants at most ``net.core.rmem_max``: raise it on the hosts to get them), beside a shared-memory
+transport as Fast DDS's default one. A profile of the user's own (``FASTRTPS_DEFAULT_PROFILES_FILE``) is left
+alone, and so is another RMW; a run on one host is unchanged.
 """
 
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from colpitts_bringup.config import RunConfig
+from colpitts_graph.dds_profile import PROFILES_ENV, PROFILES_FILE
 
 RECEIVE_BUFFER_BYTES = 4 << 20
-PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.x's (ROS 2 Jazzy)
 FAST_DDS_RMW = "rmw_fastrtps_cpp"
-PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
-<dds>
-  <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-    <transport_descriptors>
-      <transport_descriptor>
+_NAMESPACE = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
+# Added to the graph's own profile (colpitts_graph.dds_profile): the transports first, which the participant names.
+_SPLIT_RUN_PARTS = f"""<profiles xmlns="{_NAMESPACE}">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>udp_with_room</transport_id>
+      <type>UDPv4</type>
+      <receiveBufferSize>{RECEIVE_BUFFER_BYTES}</receiveBufferSize>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>shared_memory</transport_id>
+      <type>SHM</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="colpitts_split_run" is_default_profile="true">
+    <rtps>
+      <userTransports>
         <transport_id>udp_with_room</transport_id>
-        <type>UDPv4</type>
-        <receiveBufferSize>{RECEIVE_BUFFER_BYTES}</receiveBufferSize>
-      </transport_descriptor>
-      <transport_descriptor>
         <transport_id>shared_memory</transport_id>
-        <type>SHM</type>
-      </transport_descriptor>
-    </transport_descriptors>
-    <participant profile_name="colpitts_split_run" is_default_profile="true">
-      <rtps>
-        <userTransports>
-          <transport_id>udp_with_room</transport_id>
-          <transport_id>shared_memory</transport_id>
-        </userTransports>
-        <useBuiltinTransports>false</useBuiltinTransports>
-      </rtps>
-    </participant>
-  </profiles>
-</dds>
-"""
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>"""
+
+
+def split_run_profile() -> str:
+    """The text of a split run's profile: the graph's (``PROFILES_FILE``, its writers' settings) with the UDP
+    transport of ``RECEIVE_BUFFER_BYTES`` and a shared-memory one as the participants' default."""
+    ET.register_namespace("", _NAMESPACE)
+    profile = ET.parse(PROFILES_FILE).getroot()
+    profile.extend(ET.fromstring(_SPLIT_RUN_PARTS))
+    return ET.tostring(profile, encoding="unicode", xml_declaration=True)
 
 
 @contextmanager
 def transport_profile(config: RunConfig, *, run_dir: Path) -> Iterator[str | None]:
-    """For the ``with`` block, ``PROFILE_ENV`` in this process's environment (the processes it starts inherit it)
+    """For the ``with`` block, ``PROFILES_ENV`` in this process's environment (the processes it starts inherit it)
     names the profile, written into ``run_dir``, if the run spans hosts (``config`` is a member's, or a driver's
     with remote nodes) on Fast DDS and the environment names no profile already; yields its path, or None (nothing
     changed). The environment is restored after: a launcher run in-process leaves its caller's as it was."""
     spans_hosts = config.join or bool(config.remote_nodes)
     fast_dds = os.environ.get("RMW_IMPLEMENTATION", FAST_DDS_RMW) == FAST_DDS_RMW
-    if not spans_hosts or not fast_dds or os.environ.get(PROFILE_ENV):
+    if not spans_hosts or not fast_dds or os.environ.get(PROFILES_ENV):
         yield None
         return
-    path = run_dir / "fastdds_profile.xml"
-    path.write_text(PROFILE)
-    os.environ[PROFILE_ENV] = str(path)
+    path = run_dir / "fastdds_profiles.xml"
+    path.write_text(split_run_profile())
+    os.environ[PROFILES_ENV] = str(path)
     try:
         yield str(path)
     finally:
-        os.environ.pop(PROFILE_ENV, None)
+        os.environ.pop(PROFILES_ENV, None)
