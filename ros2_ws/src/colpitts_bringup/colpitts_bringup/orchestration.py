@@ -62,6 +62,7 @@ from colpitts_bringup.transport import transport_profile
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.cost import divergence_message
+from colpitts_graph.dds_profile import use_graph_profile
 from colpitts_graph.identity import graph_publishers
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
 from colpitts_graph.realtime import Observed, fifo_below, observe, split_cpus, this_thread
@@ -550,6 +551,7 @@ def _launch(
         transport_profile(config, run_dir=log_dir),  # before the launcher's participant: it hears the other hosts
     ):
         params_files = write_parameter_files(config, log_dir=log_dir)
+        use_graph_profile()  # the launcher's middleware settings, and its processes' (they inherit the environment)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
             recording=config.record_dir is not None,

@@ -68,6 +68,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
+from colpitts_graph.dds_profile import use_graph_profile
 from colpitts_graph.identity import PublisherIdentity, graph_publishers, publisher_status
 from colpitts_graph.node_support import steady_timer
 from colpitts_graph.parameter_service import RingParameterService
@@ -326,6 +327,7 @@ def record(
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    use_graph_profile()  # the graph's middleware settings (colpitts_graph.dds_profile): a stopped recorder recovers
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
