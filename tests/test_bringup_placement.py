@@ -128,26 +128,28 @@ def test_a_member_with_every_node_or_none_is_not_a_config():
         dataclasses.replace(RunConfig(), nodes=())
 
 
-def test_a_run_over_hosts_gets_udp_sockets_with_room_and_a_run_on_one_host_nothing(tmp_path, monkeypatch):
-    """The Fast DDS profile of a split run (``colpitts_bringup.transport``): for its driver and its members, in the
-    environment of the ``with`` block only; none on one host, none over the user's own profile."""
+def test_a_run_over_hosts_gets_udp_sockets_with_room_and_a_run_on_one_host_the_graphs_profile(tmp_path, monkeypatch):
+    """The Fast DDS profile of a run (``colpitts_bringup.transport``), in the environment of the ``with`` block
+    only: a split run's for its driver and its members, the graph's on one host, the user's own over either."""
     import xml.etree.ElementTree as ET
 
-    from colpitts_bringup.transport import RECEIVE_BUFFER_BYTES, transport_profile
+    from colpitts_bringup.transport import RECEIVE_BUFFER_BYTES, run_profile
     from colpitts_graph.dds_profile import PROFILES_ENV as PROFILE_ENV
+    from colpitts_graph.dds_profile import PROFILES_FILE
 
     monkeypatch.delenv(PROFILE_ENV, raising=False)
     monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     for config in (_driver(), RunConfig(nodes=(MASTER_NODE,), join=True)):
-        with transport_profile(config, run_dir=tmp_path) as path:
-            assert path is not None and os.environ[PROFILE_ENV] == path
+        with run_profile(config, run_dir=tmp_path) as path:
+            assert path != str(PROFILES_FILE) and os.environ[PROFILE_ENV] == path
             profile = ET.parse(path).getroot()
             (buffer,) = profile.findall(".//{*}receiveBufferSize")
             assert int(buffer.text) == RECEIVE_BUFFER_BYTES
             assert profile.findall(".//{*}data_writer/{*}times/{*}heartbeatPeriod")  # the graph's own, kept
         assert PROFILE_ENV not in os.environ
-    with transport_profile(RunConfig(), run_dir=tmp_path) as path:
-        assert path is None and PROFILE_ENV not in os.environ
+    with run_profile(RunConfig(), run_dir=tmp_path) as path:
+        assert path == os.environ[PROFILE_ENV] == str(PROFILES_FILE)
+    assert PROFILE_ENV not in os.environ
     monkeypatch.setenv(PROFILE_ENV, "/etc/mine.xml")
-    with transport_profile(_driver(), run_dir=tmp_path) as path:
-        assert path is None and os.environ[PROFILE_ENV] == "/etc/mine.xml"
+    with run_profile(_driver(), run_dir=tmp_path) as path:
+        assert path == os.environ[PROFILE_ENV] == "/etc/mine.xml"

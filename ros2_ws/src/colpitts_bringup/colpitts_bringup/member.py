@@ -44,7 +44,7 @@ from colpitts_bringup.placement import (
 from colpitts_bringup.processes import NodeProcess, describe_status, first_dead, stop
 from colpitts_bringup.run_dir import run_directory
 from colpitts_bringup.supervisor import SupervisorNode
-from colpitts_bringup.transport import transport_profile
+from colpitts_bringup.transport import run_profile
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_graph.identity import UNNAMED_GRACE_S
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
@@ -173,7 +173,7 @@ def launch_member(
             raise ValueError(f"--join: {names} already run(s) in this run (another member's?)")
         with (
             run_directory(n_steps=config.scenario.n_steps) as log_dir,
-            transport_profile(config, run_dir=log_dir),  # for its nodes
+            run_profile(config, run_dir=log_dir),  # for its nodes
         ):
             params_files = write_parameter_files(config, log_dir=log_dir)
             specs = node_specs(config, params_files=params_files, cpus=cpus)

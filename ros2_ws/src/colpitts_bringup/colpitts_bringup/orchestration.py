@@ -58,11 +58,10 @@ from colpitts_bringup.run_parameters import parameter_differences, stated_parame
 from colpitts_bringup.status import STATUS_PERIOD_S, StatusLine, status_text
 from colpitts_bringup.summary import StatesFile, summarize
 from colpitts_bringup.supervisor import RING_NODES, SupervisorNode
-from colpitts_bringup.transport import transport_profile
+from colpitts_bringup.transport import run_profile
 from colpitts_core.cli_support import USAGE_ERROR
 from colpitts_core.condition_options import conditions_record
 from colpitts_core.cost import divergence_message
-from colpitts_graph.dds_profile import use_graph_profile
 from colpitts_graph.identity import graph_publishers
 from colpitts_graph.node_support import BAD_PARAMETER_EXIT_STATUS
 from colpitts_graph.realtime import Observed, fifo_below, observe, split_cpus, this_thread
@@ -548,10 +547,9 @@ def _launch(
     state = LauncherState(DRIVER, config.nodes)
     with (
         run_directory(n_steps=config.scenario.n_steps) as log_dir,
-        transport_profile(config, run_dir=log_dir),  # before the launcher's participant: it hears the other hosts
+        run_profile(config, run_dir=log_dir),  # the launcher's middleware settings, and its processes'
     ):
         params_files = write_parameter_files(config, log_dir=log_dir)
-        use_graph_profile()  # the launcher's middleware settings, and its processes' (they inherit the environment)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = SupervisorNode(
             recording=config.record_dir is not None,

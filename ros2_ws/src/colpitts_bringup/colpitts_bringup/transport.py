@@ -10,7 +10,7 @@ real-time load held the CPUs for seconds. So each process of a split run gets th
 (``colpitts_graph.dds_profile``: its writers' settings) whose UDP transport asks for ``RECEIVE_BUFFER_BYTES``
 (the kernel grants at most ``net.core.rmem_max``: raise it on the hosts to get them), beside the graph's
 shared-memory transport. A profile of the user's own (``FASTRTPS_DEFAULT_PROFILES_FILE``) is left
-alone, and so is another RMW; a run on one host is unchanged.
+alone, and so is another RMW; a run on one host gets the graph's profile as it is.
 """
 
 from __future__ import annotations
@@ -44,20 +44,25 @@ def split_run_profile() -> str:
 
 
 @contextmanager
-def transport_profile(config: RunConfig, *, run_dir: Path) -> Iterator[str | None]:
+def run_profile(config: RunConfig, *, run_dir: Path) -> Iterator[str]:
     """For the ``with`` block, ``PROFILES_ENV`` in this process's environment (the processes it starts inherit it)
-    names the profile, written into ``run_dir``, if the run spans hosts (``config`` is a member's, or a driver's
-    with remote nodes) on Fast DDS and the environment names no profile already; yields its path, or None (nothing
-    changed). The environment is restored after: a launcher run in-process leaves its caller's as it was."""
+    names the run's Fast DDS profile, and the block gets its path: the user's own if the environment names one; a
+    split run's (``split_run_profile``, written into ``run_dir``) if the run spans hosts (``config`` is a member's,
+    or a driver's with remote nodes) on Fast DDS; else the graph's (``PROFILES_FILE``). Before the launcher's
+    participant: it reads the profile once. The environment is restored after: a launcher run in-process leaves
+    its caller's as it was."""
+    own = os.environ.get(PROFILES_ENV)
+    if own:
+        yield own
+        return
     spans_hosts = config.join or bool(config.remote_nodes)
     fast_dds = os.environ.get("RMW_IMPLEMENTATION", FAST_DDS_RMW) == FAST_DDS_RMW
-    if not spans_hosts or not fast_dds or os.environ.get(PROFILES_ENV):
-        yield None
-        return
-    path = run_dir / "fastdds_profiles.xml"
-    path.write_text(split_run_profile())
-    os.environ[PROFILES_ENV] = str(path)
+    profile = PROFILES_FILE
+    if spans_hosts and fast_dds:
+        profile = run_dir / "fastdds_profiles.xml"
+        profile.write_text(split_run_profile())
+    os.environ[PROFILES_ENV] = str(profile)
     try:
-        yield str(path)
+        yield str(profile)
     finally:
         os.environ.pop(PROFILES_ENV, None)

@@ -2,8 +2,9 @@
 
 ``fastdds_profiles.xml`` (next to this module) is the default participant and
 DataWriter profile of every process of the graph (``use_graph_profile``, called
-before ``rclpy.init`` by ``colpitts_graph.node_support.spin_nodes``, the
-launcher, which its processes inherit it from, and the recorder): a writer
+before ``rclpy.init`` by ``colpitts_graph.node_support.spin_nodes`` and the
+recorder; the launcher's is ``colpitts_bringup.transport.run_profile``, which
+its processes inherit): a writer
 heartbeat period of 50 ms instead of Fast DDS's 3 s, and a shared-memory health
 check of 60 s instead of 1 s, so that a reader process stopped or starved for
 seconds keeps its port (the file says why). It changes when the middleware
