@@ -11,6 +11,7 @@ import pytest
 import rclpy
 import yaml
 from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -18,6 +19,8 @@ from backstepping_controller.controller_node import ControllerNode
 from colpitts_bringup.config import RunConfig
 from colpitts_bringup.param import main as param_main
 from colpitts_bringup.supervisor import SupervisorNode
+from colpitts_graph.parameter_service import RingParameterService
+from colpitts_graph.params import _RESEND_S
 from colpitts_graph.topics import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC
 from colpitts_recorder.bag_writer import BagWriter
 from colpitts_recorder.recorder_node import Recorder
@@ -110,6 +113,44 @@ def test_a_dump_fed_back_as_params_is_refused_in_one_line_naming_what_the_launch
     values = yaml.safe_load(dump)[TARGET]["ros__parameters"]
     path.write_text(yaml.safe_dump({TARGET: {"ros__parameters": {k: values[k] for k in ("k1", "k2", "k3")}}}))
     RunConfig(params_file=str(path))
+
+
+def test_a_load_the_node_answers_late_is_applied_once(capsys, tmp_path):
+    # On a busy machine a node answered a load after the client's 1-s resend of a read: each copy of the set was
+    # applied again (3 of 8 runs beside 4 busy loops: 2-3 parameter events instead of 1). A set is sent once.
+    applied: list[list[str]] = []
+
+    class LateParameterService(RingParameterService):
+        def _set_parameters_callback(
+            self, request: SetParameters.Request, response: SetParameters.Response
+        ) -> SetParameters.Response:
+            if request.parameters:
+                applied.append([p.name for p in request.parameters])
+                time.sleep(1.5 * _RESEND_S)  # busy: the answer comes after a read would have been sent again
+            return super()._set_parameters_callback(request, response)
+
+    rclpy.init()
+    node = Node("late_param_target", start_parameter_services=False)
+    node.declare_parameter("k1", 0.0)
+    LateParameterService(node)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
+    spinner.start()
+    try:
+        path = tmp_path / "late.yaml"
+        path.write_text(yaml.safe_dump({"/late_param_target": {"ros__parameters": {"k1": 0.5}}}))
+        status, out, err = _param(capsys, "load", "/late_param_target", str(path))
+        time.sleep(1.5 * _RESEND_S)  # a copy sent before the answer would be applied by now
+    finally:
+        stop.set()
+        spinner.join()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    assert (status, out, err) == (0, "Set parameter k1 successful\n", "")
+    assert applied == [["k1"]]
 
 
 @pytest.mark.parametrize("kind", ["supervisor", "recorder"])

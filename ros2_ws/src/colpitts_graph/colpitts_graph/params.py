@@ -1,10 +1,10 @@
 """Client side of the standard ROS 2 parameter services of a remote node.
 
 Keyword-only functions over an rclpy ``Node``, modelled on ros2cli's ``ros2param.api``. Each call creates a client
-on ``/<target>/<service>`` (``rcl_interfaces/srv``), waits until the server is matched, sends the request (again
-after each second without an answer), spins the node until the response arrives or the deadline passes, and
-destroys the client. These are the services that ``ros2 param`` uses, so the functions work against any ROS 2 node
-and ``ros2 param`` works against ours.
+on ``/<target>/<service>`` (``rcl_interfaces/srv``), waits until the server is matched, sends the request (a read
+again after each second without an answer, a set once), spins the node until the response arrives or the deadline
+passes, and destroys the client. These are the services that ``ros2 param`` uses, so the functions work against any
+ROS 2 node and ``ros2 param`` works against ours.
 
 The node must not be spinning in another executor during a call: each call spins it in a private executor. The
 usual caller takes a short-lived node from ``parameter_client_node``.
@@ -22,6 +22,7 @@ import yaml
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters, SetParametersAtomically
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.exceptions import NameValidationException
 from rclpy.executors import SingleThreadedExecutor
@@ -62,8 +63,9 @@ PARAMETER_SERVICES = (
 _POLL_S = 0.01
 
 # A server drops its response if our response reader is not matched yet when it answers (Fast DDS waits 100 ms,
-# rclpy then only warns "failed to send response (timeout)"): a request unanswered for this long is sent again.
-# Every request here is idempotent (a repeated set sets the same values), so a duplicate does no harm.
+# rclpy then only warns "failed to send response (timeout)"): a read unanswered for this long is sent again. A set
+# is not: a server that is only slow (a busy machine) would apply it once per copy, each a parameter event, and
+# would undo a set another client made in between.
 _RESEND_S = 1.0
 
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
@@ -179,8 +181,42 @@ def wait_for_node_parameters(node: Node, *, target: str, timeout_s: float) -> No
     raise ParameterServiceError(f"node {name}: parameter services missing after {timeout_s:g} s: {services}")
 
 
-def _call(node: Node, *, target: str, service: str, srv_type: type, request: object, timeout_s: float) -> object:
-    """One request to ``/<target>/<service>``; the response, or ``ParameterServiceError`` after ``timeout_s``."""
+def _exchange(
+    executor: SingleThreadedExecutor, client: Client, request: object, *, deadline: float, resend: bool
+) -> object | None:
+    """Send ``request`` and spin until its response (returned) or ``deadline`` (None); if ``resend``, send it again
+    after each ``_RESEND_S`` without a response."""
+    while True:
+        future = client.call_async(request)
+        remaining = deadline - time.monotonic()
+        executor.spin_until_future_complete(
+            future, timeout_sec=max(0.0, min(_RESEND_S, remaining) if resend else remaining)
+        )
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+        if not resend or remaining <= _RESEND_S:
+            return None
+
+
+def _call(
+    node: Node,
+    *,
+    target: str,
+    service: str,
+    srv_type: type,
+    request: object,
+    timeout_s: float,
+    read: bool = True,
+    probe: object | None = None,
+) -> object:
+    """One request to ``/<target>/<service>``; the response, or ``ParameterServiceError`` after ``timeout_s``.
+
+    A ``read`` is sent again after each ``_RESEND_S`` unanswered (a response the server dropped); a set
+    (``read=False``) is sent once. Before it, ``probe`` (a request of the same service that changes nothing), if
+    given, is sent until answered: its response proves that the server's responses reach this client, so that the
+    set's own response is not the one dropped.
+    """
     name = absolute_node_name(target)
     service_name = f"{name}/{service}"
     deadline = time.monotonic() + timeout_s
@@ -191,15 +227,13 @@ def _call(node: Node, *, target: str, service: str, srv_type: type, request: obj
         if not _wait_until(client.service_is_ready, deadline=deadline):
             raise ParameterServiceError(f"node {name} not found: no service {service_name} within {timeout_s:g} s")
         executor.add_node(node)
-        while True:
-            future = client.call_async(request)
-            remaining = deadline - time.monotonic()
-            executor.spin_until_future_complete(future, timeout_sec=max(0.0, min(_RESEND_S, remaining)))
-            if future.done():
-                return future.result()
-            client.remove_pending_request(future)
-            if remaining <= _RESEND_S:
-                raise ParameterServiceError(f"node {name}: no response from {service_name} within {timeout_s:g} s")
+        unanswered = f"node {name}: no response from {service_name} within {timeout_s:g} s"
+        if probe is not None and _exchange(executor, client, probe, deadline=deadline, resend=True) is None:
+            raise ParameterServiceError(unanswered)
+        response = _exchange(executor, client, request, deadline=deadline, resend=read)
+        if response is None:
+            raise ParameterServiceError(unanswered if read else f"{unanswered} (the node may have applied the set)")
+        return response
     finally:
         executor.remove_node(node)
         executor.shutdown()
@@ -297,6 +331,8 @@ def set_parameters(
         srv_type=SetParameters,
         request=SetParameters.Request(parameters=[_parameter_msg(name, value) for name, value in values.items()]),
         timeout_s=timeout_s,
+        read=False,
+        probe=SetParameters.Request(),  # sets nothing: no callback, no parameter event (rclpy and rclcpp alike)
     )
     return list(response.results)
 
@@ -320,6 +356,7 @@ def set_parameters_atomically(node: Node, *, target: str, values: dict[str, obje
             parameters=[_parameter_msg(name, value) for name, value in values.items()]
         ),
         timeout_s=timeout_s,
+        read=False,  # no probe: an empty atomic set runs the node's callbacks and publishes a parameter event
     )
     if not response.result.successful:
         raise ParameterRejectedError(absolute_node_name(target), response.result.reason)
