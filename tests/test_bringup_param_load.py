@@ -3,6 +3,7 @@ this process: the dump loads back cleanly, and the gains of one load take effect
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Iterator
@@ -30,6 +31,26 @@ pytestmark = pytest.mark.ros
 TARGET = "/backstepping_controller"
 
 
+@contextlib.contextmanager
+def _spinning(*nodes: Node) -> Iterator[None]:
+    """Spin ``nodes`` in a thread of their own while the block runs (the param command spins its own node); destroy
+    them after."""
+    executor = SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
+    spinner.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        spinner.join()
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+
+
 @pytest.fixture
 def controller() -> Iterator[tuple[ControllerNode, list[ParameterEvent]]]:
     rclpy.init()
@@ -41,20 +62,10 @@ def controller() -> Iterator[tuple[ControllerNode, list[ParameterEvent]]]:
         lambda event: events.append(event) if event.node == TARGET and event.changed_parameters else None,
         PARAMETER_EVENTS_QOS,
     )
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    executor.add_node(listener)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
-    spinner.start()
     try:
-        yield node, events
+        with _spinning(node, listener):
+            yield node, events
     finally:
-        stop.set()
-        spinner.join()
-        executor.shutdown()
-        node.destroy_node()
-        listener.destroy_node()
         rclpy.try_shutdown()
 
 
@@ -133,21 +144,13 @@ def test_a_load_the_node_answers_late_is_applied_once(capsys, tmp_path):
     node = Node("late_param_target", start_parameter_services=False)
     node.declare_parameter("k1", 0.0)
     LateParameterService(node)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
-    spinner.start()
+    path = tmp_path / "late.yaml"
+    path.write_text(yaml.safe_dump({"/late_param_target": {"ros__parameters": {"k1": 0.5}}}))
     try:
-        path = tmp_path / "late.yaml"
-        path.write_text(yaml.safe_dump({"/late_param_target": {"ros__parameters": {"k1": 0.5}}}))
-        status, out, err = _param(capsys, "load", "/late_param_target", str(path))
-        time.sleep(1.5 * _RESEND_S)  # a copy sent before the answer would be applied by now
+        with _spinning(node):
+            status, out, err = _param(capsys, "load", "/late_param_target", str(path))
+            time.sleep(1.5 * _RESEND_S)  # a copy sent before the answer would be applied by now
     finally:
-        stop.set()
-        spinner.join()
-        executor.shutdown()
-        node.destroy_node()
         rclpy.try_shutdown()
     assert (status, out, err) == (0, "Set parameter k1 successful\n", "")
     assert applied == [["k1"]]
@@ -160,25 +163,17 @@ def test_a_dump_of_the_supervisor_or_the_recorder_loads_back_cleanly(kind, capsy
     if writer is not None:
         writer.open()
     node = SupervisorNode(recording=False) if writer is None else Recorder(writer)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)])
-    spinner.start()
     try:
-        target = node.get_fully_qualified_name()
-        status, dump, _ = _param(capsys, "dump", target)
-        assert status == 0 and "start_type_description_service" in dump  # rclpy's own, read-only
-        path = tmp_path / "dump.yaml"
-        path.write_text(dump)
-        status, out, err = _param(capsys, "load", target, str(path))
-        assert (status, err) == (0, "")
-        assert "Set parameter start_type_description_service successful: read-only; unchanged" in out.splitlines()
+        with _spinning(node):
+            target = node.get_fully_qualified_name()
+            status, dump, _ = _param(capsys, "dump", target)
+            assert status == 0 and "start_type_description_service" in dump  # rclpy's own, read-only
+            path = tmp_path / "dump.yaml"
+            path.write_text(dump)
+            status, out, err = _param(capsys, "load", target, str(path))
+            assert (status, err) == (0, "")
+            assert "Set parameter start_type_description_service successful: read-only; unchanged" in out.splitlines()
     finally:
-        stop.set()
-        spinner.join()
-        executor.shutdown()
-        node.destroy_node()
         if writer is not None:
             writer.close()
         rclpy.try_shutdown()
