@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from colpitts_graph.topics import CLOCK_QOS, RECORDER_NODE, RING_QOS
-from colpitts_msgs.msg import ControlInput, OscillatorState, SyncError
+from colpitts_msgs.msg import ControlInput, OscillatorState, ParameterEstimates, SyncError
 from colpitts_recorder.message_definitions import full_text
 from colpitts_recorder.metadata import read_metadata
 from colpitts_recorder.recover import Salvage, recover, salvage_records
@@ -48,9 +48,10 @@ class Feeder(Node):
             "/slave/state": self.create_publisher(OscillatorState, "/slave/state", RING_QOS),
             CONTROL_TOPIC: self.create_publisher(ControlInput, CONTROL_TOPIC, RING_QOS),
         }
-        # The controller's sync_error publisher, which publishes only while it has subscribers: the recorder is
-        # ready once every topic it records has a publisher matched.
+        # The controller's sync_error and (under the paper's law, silent) estimates publishers, which publish only
+        # while they have subscribers: the recorder is ready once every topic it records has a publisher matched.
         self.sync_error = self.create_publisher(SyncError, "/sync_error", RING_QOS)
+        self.estimates = self.create_publisher(ParameterEstimates, "/controller/estimates", RING_QOS)
         self.ready = self.create_client(Trigger, f"/{RECORDER_NODE}/ready")
 
     def publish_run(self, n: int, first: int = 0) -> None:
