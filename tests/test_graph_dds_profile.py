@@ -1,6 +1,6 @@
 """The graph's Fast DDS profile (colpitts_graph.dds_profile): a node process's writer has a sample acknowledged by a
-reader in another process within its heartbeat period (50 ms) instead of Fast DDS's 3 s, and a user's own profile
-is left in force."""
+reader in another process within its heartbeat period (50 ms) instead of Fast DDS's 3 s, the process's transports
+are the ones ROS 2 gives it (one shared-memory transport, not two), and a user's own profile is left in force."""
 
 from __future__ import annotations
 
@@ -36,6 +36,31 @@ time.sleep(0.5)  # past the heartbeat that follows the match
 publisher.publish(String(data="probe"))
 print(publisher.wait_for_all_acked(Duration(seconds=2)))
 """
+
+
+# A node process with the graph's profile under the discovery range the graph runs with by default: how many
+# shared-memory transports its participant made. Each SHM transport maps a segment of its own, /dev/shm/fastrtps_<id>
+# (the ports it listens on are fastrtps_port<N>).
+SHM_SEGMENTS = """
+import os, rclpy
+from colpitts_graph.dds_profile import use_graph_profile
+use_graph_profile()
+rclpy.init()
+node = rclpy.create_node("dds_profile_transports")
+segments = {os.path.realpath(f"/proc/self/fd/{fd}") for fd in os.listdir("/proc/self/fd")}
+print(sum(os.path.basename(s).startswith("fastrtps_") and "port" not in s for s in segments))
+"""
+
+
+def test_a_node_process_under_localhost_discovery_has_one_shared_memory_transport(monkeypatch):
+    # rmw_fastrtps (8.4.3) appends its own SHM and UDPv4 transports to a profile's under LOCALHOST: a profile that
+    # names transports of its own gave every node process two of each, every message sent and received twice.
+    monkeypatch.delenv(dds_profile.PROFILES_ENV, raising=False)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    result = subprocess.run(
+        [sys.executable, "-c", SHM_SEGMENTS], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert result.stdout.split()[-1] == "1"
 
 
 def _acknowledged_within_2_s(profile: str) -> bool:

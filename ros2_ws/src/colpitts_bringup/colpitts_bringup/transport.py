@@ -7,9 +7,9 @@ host (``Udp: RcvbufErrors``). On a reliable topic each loss is repaired, by rese
 wait. In 20-s 1-kHz split runs here the recorder on the driver's host, fed the master's states and /clock from the
 other host, lost 180-163,617 datagrams a run at its socket; with this profile, none in the runs where no other
 real-time load held the CPUs for seconds. So each process of a split run gets the graph's Fast DDS profile
-(``colpitts_graph.dds_profile``: its writers' settings) whose UDP transport asks for ``RECEIVE_BUFFER_BYTES``
-(the kernel grants at most ``net.core.rmem_max``: raise it on the hosts to get them), beside the graph's
-shared-memory transport. A profile of the user's own (``FASTRTPS_DEFAULT_PROFILES_FILE``) is left
+(``colpitts_graph.dds_profile``: its writers' settings) with a UDP transport that asks for ``RECEIVE_BUFFER_BYTES``
+(the kernel grants at most ``net.core.rmem_max``: raise it on the hosts to get them), beside a shared-memory
+transport as Fast DDS's default one. A profile of the user's own (``FASTRTPS_DEFAULT_PROFILES_FILE``) is left
 alone, and so is another RMW; a run on one host gets the graph's profile as it is.
 """
 
@@ -27,19 +27,39 @@ from colpitts_graph.dds_profile import PROFILES_ENV, PROFILES_FILE
 RECEIVE_BUFFER_BYTES = 4 << 20
 FAST_DDS_RMW = "rmw_fastrtps_cpp"
 _NAMESPACE = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
+# Added to the graph's own profile (colpitts_graph.dds_profile): the transports first, which the participant names.
+# Under --discovery localhost rmw_fastrtps appends its own SHM and UDPv4 transports to these (the graph's profile
+# names none for that reason); a split run has them beside its own.
+_SPLIT_RUN_PARTS = f"""<profiles xmlns="{_NAMESPACE}">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>udp_with_room</transport_id>
+      <type>UDPv4</type>
+      <receiveBufferSize>{RECEIVE_BUFFER_BYTES}</receiveBufferSize>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>shared_memory</transport_id>
+      <type>SHM</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="colpitts_split_run" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>udp_with_room</transport_id>
+        <transport_id>shared_memory</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>"""
 
 
 def split_run_profile() -> str:
-    """The text of a split run's profile: the graph's (``PROFILES_FILE``: its participants' SHM and UDPv4
-    transports, its writers' settings) with the UDPv4 transport asking for ``RECEIVE_BUFFER_BYTES``."""
+    """The text of a split run's profile: the graph's (``PROFILES_FILE``, its writers' settings) with the UDP
+    transport of ``RECEIVE_BUFFER_BYTES`` and a shared-memory one as the participants' default."""
     ET.register_namespace("", _NAMESPACE)
     profile = ET.parse(PROFILES_FILE).getroot()
-    (udp,) = (
-        d
-        for d in profile.iter(f"{{{_NAMESPACE}}}transport_descriptor")
-        if d.findtext(f"{{{_NAMESPACE}}}type") == "UDPv4"
-    )
-    ET.SubElement(udp, f"{{{_NAMESPACE}}}receiveBufferSize").text = str(RECEIVE_BUFFER_BYTES)
+    profile.extend(ET.fromstring(_SPLIT_RUN_PARTS))
     return ET.tostring(profile, encoding="unicode", xml_declaration=True)
 
 
