@@ -1,8 +1,7 @@
 """Test-session isolation: every pytest run gets its own ROS_DOMAIN_ID.
 
 Nodes started by the tests inherit it, so two test runs on one machine never
-hear each other; discovery stays on localhost (env.sh sets the range). Under
-pytest-xdist the batch kernel runs on one thread in each worker.
+hear each other; discovery stays on localhost (env.sh sets the range).
 Also the fixtures that several test modules share.
 """
 
@@ -33,11 +32,6 @@ def _session_domain() -> int:
 
 os.environ["ROS_DOMAIN_ID"] = str(_session_domain())
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-# One thread for the batch kernel's prange in each pytest-xdist worker (before numba is imported): the workers are
-# the cores. With numba's default (a thread per core in each worker) the SSO accuracy test's kernel ran on both
-# cores for two minutes while the other worker's tests waited on DDS discovery and services.
-if "PYTEST_XDIST_WORKER" in os.environ:
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
 @pytest.fixture
