@@ -4,7 +4,6 @@ are the ones ROS 2 gives it (one shared-memory transport, not two), and a user's
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
@@ -88,22 +87,3 @@ def test_the_graph_profile_is_the_default_and_a_users_own_is_kept(monkeypatch):
     assert dds_profile.PROFILES_FILE.is_file()
     monkeypatch.setenv(dds_profile.PROFILES_ENV, "/etc/users_own_profiles.xml")
     assert dds_profile.use_graph_profile() == "/etc/users_own_profiles.xml"
-
-
-def test_the_recorders_profile_is_the_graphs_with_user_data_on_udp_and_a_users_own_is_kept(monkeypatch):
-    import xml.etree.ElementTree as ET
-
-    monkeypatch.delenv(dds_profile.PROFILES_ENV, raising=False)
-    with dds_profile.udp_user_data_profile() as path:
-        assert os.environ[dds_profile.PROFILES_ENV] == path != str(dds_profile.PROFILES_FILE)
-        profile = ET.parse(path).getroot()
-        (participant,) = profile.findall("{*}participant")
-        assert participant.get("is_default_profile") == "true"
-        (locator,) = participant.findall("{*}rtps/{*}defaultUnicastLocatorList/{*}locator")
-        assert [child.tag.split("}")[1] for child in locator] == ["udpv4"]
-        assert not profile.findall(".//{*}userTransports")  # ROS 2's transports stay (the file says why)
-        assert profile.findall("{*}data_writer/{*}times/{*}heartbeatPeriod")  # the graph's writer settings, kept
-    assert dds_profile.PROFILES_ENV not in os.environ and not os.path.exists(path)
-    monkeypatch.setenv(dds_profile.PROFILES_ENV, "/etc/users_own_profiles.xml")
-    with dds_profile.udp_user_data_profile() as path:
-        assert path == os.environ[dds_profile.PROFILES_ENV] == "/etc/users_own_profiles.xml"

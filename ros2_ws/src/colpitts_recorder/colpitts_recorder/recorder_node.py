@@ -68,7 +68,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
-from colpitts_graph.dds_profile import udp_user_data_profile
+from colpitts_graph.dds_profile import use_graph_profile
 from colpitts_graph.identity import PublisherIdentity, graph_publishers, publisher_status
 from colpitts_graph.node_support import steady_timer
 from colpitts_graph.parameter_service import RingParameterService
@@ -327,47 +327,41 @@ def record(
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    # The graph's middleware settings, with user data on UDP (colpitts_graph.dds_profile): a recorder stopped or
-    # starved for seconds has no shared-memory port to lose, and gets what it missed once it runs again.
-    with udp_user_data_profile():
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = None
-        try:
-            with writer:
-                node = Recorder(
-                    writer, use_sim_time=use_sim_time, flush_period=flush_period, min_free_space=min_free_space
-                )
-                executor = SingleThreadedExecutor()
-                executor.add_node(node)
-                node.get_logger().info(f"recording to {bag_dir}")
-                while not stop.is_set() and node.stop_reason is None:
-                    before = node.last_message_time
-                    executor.spin_once(timeout_sec=0.1)
-                    if node.last_message_time != before:
-                        # Messages came: let the next ones queue up (keep-all) so that one wake-up takes a
-                        # burst; waking per message costs most of a core at 4,000 messages/s.
-                        time.sleep(batch_period)
-                if node.stop_reason is None:
-                    node.get_logger().info("stopping: draining messages still in flight")
-                    deadline = time.monotonic() + drain_limit
-                    node.last_message_time = time.monotonic()
-                    while (
-                        time.monotonic() - node.last_message_time < drain_quiet
-                        and time.monotonic() < deadline
-                        and node.stop_reason is None
-                    ):
-                        executor.spin_once(timeout_sec=0.05)
-                node.look_at_publishers()  # a last look: a publisher that came during the drain is in the bag too
-                result = node.finish_bag()
-                executor.remove_node(node)
-            unplaced = (
-                f"; without a valid time (logged at the latest /clock): {result.unplaced}" if result.unplaced else ""
-            )
-            node.get_logger().info(
-                f"bag {bag_dir} finished: " + ", ".join(f"{t} {n}" for t, n in result.counts.items()) + unplaced
-            )
-        finally:
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        return result
+    use_graph_profile()  # the graph's middleware settings (colpitts_graph.dds_profile): a stopped recorder recovers
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        with writer:
+            node = Recorder(writer, use_sim_time=use_sim_time, flush_period=flush_period, min_free_space=min_free_space)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            node.get_logger().info(f"recording to {bag_dir}")
+            while not stop.is_set() and node.stop_reason is None:
+                before = node.last_message_time
+                executor.spin_once(timeout_sec=0.1)
+                if node.last_message_time != before:
+                    # Messages came: let the next ones queue up (keep-all) so that one wake-up takes a
+                    # burst; waking per message costs most of a core at 4,000 messages/s.
+                    time.sleep(batch_period)
+            if node.stop_reason is None:
+                node.get_logger().info("stopping: draining messages still in flight")
+                deadline = time.monotonic() + drain_limit
+                node.last_message_time = time.monotonic()
+                while (
+                    time.monotonic() - node.last_message_time < drain_quiet
+                    and time.monotonic() < deadline
+                    and node.stop_reason is None
+                ):
+                    executor.spin_once(timeout_sec=0.05)
+            node.look_at_publishers()  # a last look: a publisher that came during the drain is in the bag too
+            result = node.finish_bag()
+            executor.remove_node(node)
+        unplaced = f"; without a valid time (logged at the latest /clock): {result.unplaced}" if result.unplaced else ""
+        node.get_logger().info(
+            f"bag {bag_dir} finished: " + ", ".join(f"{t} {n}" for t, n in result.counts.items()) + unplaced
+        )
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return result
