@@ -11,7 +11,14 @@ released (it needs M_{k-d} only), so a latency can be negative.
 
 Before each real-time row the machine's own wake-up jitter is measured
 (``wake_jitter``: a plain Python loop sleeping to 1-ms deadlines, nothing else in
-it) and printed beside it: what the machine alone allows at that moment.
+it) and printed beside it: what the machine alone allows at that moment. During
+the row the hypervisor's steal time is sampled (``hypervisor_steal``: the CPU
+time taken from this virtual machine, from /proc/stat): its share of the CPUs'
+time over the run, and the most taken in one 50-ms window (CPU-ms, both CPUs).
+A virtual CPU descheduled for tens of milliseconds stalls the ring whatever it
+does: on the development machine one 70-s row lost 14 % of the CPUs' time to
+it (2.4 % on average since boot), and the plain loop's worst wake-up beside it
+was 48 ms (2-8 ms an hour before).
 
 The naive 3-process ring (bench/naive_ring.py: each node spun by ``rclpy.spin``, message objects, no launcher)
 is the yardstick of the composed ring's speed; the ratios of the as-fast-as-possible rows close the table.
@@ -51,6 +58,7 @@ import math
 import os
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -185,6 +193,41 @@ def wake_jitter(*, seconds: float = 3.0, period: float = 1e-3) -> tuple[float, f
     return 1e3 * lateness[-1], 1e3 * p99
 
 
+@contextmanager
+def hypervisor_steal(*, period: float = 0.05) -> Iterator[dict[str, float]]:
+    """For the ``with`` block, the CPU time the hypervisor took from this machine (/proc/stat's steal, summed over
+    the CPUs), sampled every ``period`` s by a thread: ``share`` (% of the CPUs' time over the block) and
+    ``worst_ms`` (the most CPU-ms taken in one period), filled in when the block ends. Zeros where /proc/stat has
+    no steal (not a virtual machine)."""
+
+    def steal_ms() -> float:
+        with open("/proc/stat") as stat:
+            fields = stat.readline().split()
+        return int(fields[8]) * 1e3 / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
+
+    figures = {"share": 0.0, "worst_ms": 0.0}
+    done = threading.Event()
+    first = last = steal_ms()
+    started = time.monotonic()
+
+    def sample() -> None:
+        nonlocal last
+        while not done.wait(period):
+            now = steal_ms()
+            figures["worst_ms"] = max(figures["worst_ms"], now - last)
+            last = now
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        yield figures
+    finally:
+        done.set()
+        sampler.join()
+        cpu_ms = 1e3 * (time.monotonic() - started) * (os.cpu_count() or 1)
+        figures["share"] = 100.0 * (steal_ms() - first) / cpu_ms
+
+
 def bag_figures(bag: Path, *, rtf: float) -> dict:
     """Steps/s, late steps and latency p50/p99 (ms) of the run recorded in ``bag``, from its publish stamps."""
     import numpy as np
@@ -267,7 +310,7 @@ def _cell(value: object, fmt: str) -> str:
 def main() -> None:
     print(
         f"{'run':<34} {'steps/s':>8} {'late':>6} {'late %':>7} {'episodes':>8} {'worst ms':>8} {'caught up':>9} "
-        f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7} {'jitter max/p99 ms':>17}  target"
+        f"{'lat p50':>8} {'lat p99':>8} {'wall s':>7} {'jitter max/p99 ms':>17} {'steal %/worst ms':>16}  target"
     )
     chosen = sys.argv[1:]
     commit = os.environ.get("COLPITTS_REFERENCE_COMMIT", REFERENCE_COMMIT)
@@ -308,11 +351,15 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
         rate = naive_ring.run(AFAP_STEPS)
         print(f"{name:<34} {rate:>8.0f} {'(bench/naive_ring.py)':>61}  {target}")
         return rate
-    jitter = "-"
-    if "--rtf" in args and args[args.index("--rtf") + 1] == "1":
+    jitter = steal = "-"
+    real_time = "--rtf" in args and args[args.index("--rtf") + 1] == "1"
+    if real_time:
         jitter = "{:.2f} / {:.2f}".format(*wake_jitter())
     try:
-        s = launch(name, args, bag_dir, reference=reference)
+        with hypervisor_steal() as stolen:
+            s = launch(name, args, bag_dir, reference=reference)
+        if real_time:
+            steal = f"{stolen['share']:.1f} / {stolen['worst_ms']:.0f}"
     except RuntimeError as failure:
         if reference is None:
             raise
@@ -323,11 +370,11 @@ def _measure_row(name: str, args: list[str], target: str, bag_dir: Path, *, refe
     if s is None:
         print(f"{name:<34} (set COLPITTS_BASELINE=DIR to measure an earlier commit here)")
         return None
-    _row(name, s, jitter, target)
+    _row(name, s, jitter, target, steal)
     return s["achieved_rate_hz"]
 
 
-def _row(name: str, s: dict, jitter: str, target: str) -> None:
+def _row(name: str, s: dict, jitter: str, target: str, steal: str = "-") -> None:
     late = s["overruns"]
     share = None if late is None else 100.0 * late / s["steps"]
     caught_up = s.get("caught_up")
@@ -336,7 +383,7 @@ def _row(name: str, s: dict, jitter: str, target: str) -> None:
         f"{_cell(s.get('late_episodes'), 'd'):>8} {_cell(s.get('lateness_ms_max'), '.2f'):>8} "
         f"{'-' if caught_up is None else ('yes' if caught_up else 'no'):>9} "
         f"{_cell(s['latency_ms_p50'], '.3f'):>8} {_cell(s['latency_ms_p99'], '.3f'):>8} "
-        f"{s['launcher_wall_s']:>7.1f} {jitter:>17}  {target}",
+        f"{s['launcher_wall_s']:>7.1f} {jitter:>17} {steal:>16}  {target}",
         flush=True,
     )
 
