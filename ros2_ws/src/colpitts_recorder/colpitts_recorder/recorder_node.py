@@ -327,7 +327,7 @@ def record(
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    use_graph_profile()  # the graph's middleware settings (colpitts_graph.dds_profile): a stopped recorder recovers
+    use_graph_profile()  # the graph's middleware settings (colpitts_graph.dds_profile): its writers' heartbeat
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
